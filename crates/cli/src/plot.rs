@@ -120,14 +120,14 @@ pub fn write_panels(path: &Path, x_label: &str, panels: &[Panel]) -> Result<()> 
     })
 }
 
-/// A line with a shaded band, e.g. the mean ± std of a metric over seeds.
+/// A line with a shaded band, e.g. the mean of a metric over seeds and its confidence interval.
 pub struct BandSeries {
     /// Legend text.
     pub label: String,
     /// Line and band colour.
     pub color: RGBColor,
-    /// (x, centre, half-width) in order of x.
-    pub points: Vec<(f64, f64, f64)>,
+    /// (x, centre, band low, band high) in order of x.
+    pub points: Vec<(f64, f64, f64, f64)>,
 }
 
 /// A panel of banded lines, with optional horizontal reference lines (label, y).
@@ -142,12 +142,13 @@ pub struct BandPanel {
     pub references: Vec<(String, f64)>,
 }
 
-/// Renders stacked panels of lines with mean ± std bands into an SVG file, written atomically.
+/// Renders stacked panels of lines with shaded bands into an SVG file, written atomically.
 pub fn write_band_panels(path: &Path, x_label: &str, panels: &[BandPanel]) -> Result<()> {
     render(path, panels, 320, |area, panel| {
-        let band_points = panel.series.iter().flat_map(|s| {
-            s.points.iter().flat_map(|&(x, y, w)| [(x, y - w.abs()), (x, y + w.abs())]).collect::<Vec<_>>()
-        });
+        let band_points = panel
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().flat_map(|&(x, _, lo, hi)| [(x, lo), (x, hi)]).collect::<Vec<_>>());
         let Some(((x0, x1), (mut y0, mut y1))) = bounds(band_points) else {
             return Ok(());
         };
@@ -159,8 +160,8 @@ pub fn write_band_panels(path: &Path, x_label: &str, panels: &[BandPanel]) -> Re
         let mut chart = panel_chart(area, &panel.title, x0..x1.max(x0 + 1e-9), y0..y1)?;
         chart.configure_mesh().x_desc(x_label).y_desc(panel.y_label.as_str()).draw().map_err(|e| anyhow!("{e}"))?;
         for s in &panel.series {
-            let mut outline: Vec<(f64, f64)> = s.points.iter().map(|&(x, y, w)| (x, y + w.abs())).collect();
-            outline.extend(s.points.iter().rev().map(|&(x, y, w)| (x, y - w.abs())));
+            let mut outline: Vec<(f64, f64)> = s.points.iter().map(|&(x, _, _, hi)| (x, hi)).collect();
+            outline.extend(s.points.iter().rev().map(|&(x, _, lo, _)| (x, lo)));
             chart
                 .draw_series(std::iter::once(Polygon::new(outline, s.color.mix(0.18).filled())))
                 .map_err(|e| anyhow!("{e}"))?;
@@ -168,7 +169,7 @@ pub fn write_band_panels(path: &Path, x_label: &str, panels: &[BandPanel]) -> Re
         for s in &panel.series {
             let color = s.color;
             chart
-                .draw_series(LineSeries::new(s.points.iter().map(|&(x, y, _)| (x, y)), color.stroke_width(2)))
+                .draw_series(LineSeries::new(s.points.iter().map(|&(x, y, _, _)| (x, y)), color.stroke_width(2)))
                 .map_err(|e| anyhow!("{e}"))?
                 .label(s.label.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));

@@ -7,7 +7,7 @@
 //! - [`Env`]: the constrained MDP of the single limb, implemented by the simulator (`sim`) and by
 //!   real hardware (`rig`), consumed by the learner (`learn`).
 //! - Signal processing on the force channels: [`kalman`] filtering at the sensor rate,
-//!   [`decimate`] to the control rate, [`spectrum`] (dominant paddling frequency and cycle
+//!   [`decimate`] to the control rate, [`spectrum`] (paddling frequency and cycle
 //!   length `H` by DFT) and the half-cycle lift [`cost`] `c_t = |Fz_t + Fz_{t−H/2}|`.
 //!   [`online_cycle`] estimates `H` and that cost causally, step by step, for per-step interfaces.
 //! - Gaits: the paper's [`gait::SinusoidalGait`], the parameter space of its brute-force search

@@ -14,7 +14,7 @@
 //!   `|Fz_t|` while `t < ⌊H_t/2⌋`: the zero-padded start the trainer uses.
 //!
 //! How it relates to the episode-level cost: on a steady periodic gait the detector sees the same
-//! dominant frequency in any window of at least about two cycles, so after the warm-up the online
+//! cycle frequency in any window of at least about two cycles, so after the warm-up the online
 //! `H` equals the episode's `H` and every later per-step cost is the very same number (a test
 //! checks this). The two differ where the gait is not steady: the online cost lags (it is causal,
 //! it uses the fallback at first and then windows that mix the old and the new cycle), while the
@@ -39,7 +39,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OnlineCycleConfig {
-    /// The dominant-frequency search, as in the episode-level detection. Default: the paper's.
+    /// The cycle search, as in the episode-level detection. Default: the fundamental in the paper's band.
     pub detection: CycleDetectionConfig,
     /// Cycle length used until the first detection and when there is no oscillation (steps, ≥ 2).
     /// Default: `40` (0.5 Hz at 20 Hz, the default phase clock).
@@ -209,15 +209,16 @@ mod tests {
     use rand_distr::{Distribution, Normal};
     use std::f64::consts::PI;
 
-    /// A steady paddling lift: fundamental, two harmonics, a bias and sensor noise.
-    fn paddling_lift(n: usize, f0: f64, seed: u64) -> Vec<f64> {
+    /// A steady paddling lift: fundamental, two harmonics (the second of amplitude `a2`), a bias
+    /// and sensor noise.
+    fn paddling_lift(n: usize, f0: f64, a2: f64, seed: u64) -> Vec<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let noise = Normal::new(0.0, 0.05).unwrap();
         (0..n)
             .map(|t| {
                 let s = t as f64 / 20.0;
                 0.1 + 0.8 * (2.0 * PI * f0 * s).sin()
-                    + 0.3 * (2.0 * PI * 2.0 * f0 * s + 0.7).sin()
+                    + a2 * (2.0 * PI * 2.0 * f0 * s + 0.7).sin()
                     + 0.1 * (2.0 * PI * 3.0 * f0 * s + 2.0).sin()
                     + noise.sample(&mut rng)
             })
@@ -229,10 +230,15 @@ mod tests {
     /// online window or the lag indexing disagrees with `spectrum` + `cost`.
     #[test]
     fn online_cost_agrees_with_the_episode_level_cost_on_a_steady_gait() {
-        for (f0, seed) in [(0.45, 1), (0.33, 2), (0.6, 3), (0.52, 4)] {
-            let fz = paddling_lift(360, f0, seed);
+        // The second harmonic weaker than the fundamental, and 3× stronger (two lift pulses per
+        // stroke): both estimators must find the stroke's own period.
+        for (f0, a2, seed) in
+            [(0.45, 0.3, 1), (0.33, 0.3, 2), (0.6, 0.3, 3), (0.52, 0.3, 4), (0.58, 2.4, 5), (0.41, 2.4, 6)]
+        {
+            let fz = paddling_lift(360, f0, a2, seed);
             let mut det = CycleDetector::new(CycleDetectionConfig::default());
             let h = det.detect(&fz).unwrap().period_steps;
+            assert!((h as f64 - 20.0 / f0).abs() <= 1.0, "f0 = {f0}, a2 = {a2}: H = {h}");
             let offline = half_cycle_costs(&fz, h);
             let mut online = OnlineCycleCost::new(OnlineCycleConfig::default()).unwrap();
             let (mut hs, mut costs) = (Vec::new(), Vec::new());

@@ -1,4 +1,4 @@
-//! Dominant paddling frequency and cycle length `H` of a force signal, by DFT.
+//! Paddling frequency and cycle length `H` of a force signal, by DFT.
 //!
 //! The learner estimates the gait's cycle from the episode's lift `Fz` (sampled at the control
 //! rate `f_s`) and uses it for the half-cycle cost ([`crate::cost`]) and the cycle-wise loss.
@@ -10,10 +10,24 @@
 //! 3. zero-pad to `zero_pad_factor` × the length, rounded up to an even length with prime
 //!    factors 2, 3 and 5 only (fast for `realfft`); padding interpolates the spectrum, it adds no
 //!    resolution but makes the peak easy to locate;
-//! 4. zero the bins below `drift_cutoff_hz`, then take the largest `|X_k|` with
-//!    `f_k ∈ [min_hz, max_hz]`;
-//! 5. refine the peak by a parabola through the log magnitudes of the peak bin and its two
-//!    neighbours (exact for a Gaussian-shaped peak, nearly so for the Hann main lobe);
+//! 4. zero the bins below `drift_cutoff_hz` and pick the cycle's bin `k*` in
+//!    `[min_hz, max_hz]` by the configured [`CycleMethod`]:
+//!    - `dominant` (the paper read literally): the largest `|X_k|`;
+//!    - `fundamental` (the default): the gait's own period, read from all of the signal's
+//!      lines. A paddle's lift often peaks at the stroke's second harmonic (two lift pulses per
+//!      stroke), so the dominant line can be `m·f` rather than `f`. A *line* is a local maximum
+//!      of `|X|` at least `min_line_fraction` × the dominant peak and `min_line_snr` × the
+//!      band's median `|X|` (the noise floor); Hann sidelobes (−31 dB, 2.8 %) stay below the
+//!      default 5 %. The cycle frequency is `f_d / m` for the smallest `m ≤ harmonics` whose
+//!      multiples explain the most line magnitude (a line within a quarter of an unpadded bin,
+//!      `f_s / 4n`, of a multiple). A signal periodic in `T` is also periodic in `2T`, so the rule for real
+//!      ties is the shortest period: a sub-multiple wins only if a line of its own, too weak to
+//!      be noise or leakage, needs it. Lines closer to zero than the Hann main lobe's
+//!      half-width (`2 f_s / n`) are not considered: there one line's shoulders could pass for
+//!      another, and in a record of fewer than two cycles only the dominant line counts;
+//! 5. refine the frequency by a parabola through the log magnitudes of the dominant peak and
+//!    its two neighbours (exact for a Gaussian-shaped peak, nearly so for the Hann main lobe),
+//!    then divide it by `m`;
 //! 6. `H = ⌊f_s / f*⌋`, at least 2 ([`cycle_length`]).
 //!
 //! ```
@@ -41,10 +55,44 @@ pub const MIN_SAMPLES: usize = 8;
 /// Smallest cycle length [`cycle_length`] returns (steps): a half cycle needs at least one step.
 pub const MIN_PERIOD_STEPS: usize = 2;
 
-/// Settings of the dominant-frequency search. Defaults are the paper's.
+/// Which spectral peak names the gait's cycle; see the [module docs](self).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CycleMethod {
+    /// The fundamental of the harmonic series with the largest weighted sum (the gait's own
+    /// period even where the lift's second harmonic is the strongest line).
+    #[default]
+    Fundamental,
+    /// The single largest spectral line, as the paper states its detector.
+    Dominant,
+}
+
+impl CycleMethod {
+    /// The name used in configs and logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            CycleMethod::Fundamental => "fundamental",
+            CycleMethod::Dominant => "dominant",
+        }
+    }
+}
+
+/// Settings of the cycle search. Defaults search the paper's band for the fundamental.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CycleDetectionConfig {
+    /// How the cycle's line is chosen. Default: `"fundamental"`; `"dominant"` is the paper's
+    /// largest-peak rule.
+    pub method: CycleMethod,
+    /// Highest harmonic order the `fundamental` method considers the dominant line to be
+    /// (≥ 1; 1 makes it the `dominant` rule). Default: `5`.
+    pub harmonics: usize,
+    /// A spectral peak counts as a line for the `fundamental` method when it is at least this
+    /// fraction of the dominant peak, in `(0, 1]`. Default: `0.05`, above the Hann window's
+    /// first sidelobe (−31 dB ≈ 0.028).
+    pub min_line_fraction: f64,
+    /// … and at least this many times the band's median `|X|` (≥ 1). Default: `5.0`.
+    pub min_line_snr: f64,
     /// Rate of the analysed signal, `f_s` (Hz). Default: `20.0` (the control rate).
     pub sample_rate_hz: f64,
     /// Lowest frequency searched (Hz). Default: `0.1`.
@@ -62,6 +110,10 @@ pub struct CycleDetectionConfig {
 impl Default for CycleDetectionConfig {
     fn default() -> Self {
         CycleDetectionConfig {
+            method: CycleMethod::Fundamental,
+            harmonics: 5,
+            min_line_fraction: 0.05,
+            min_line_snr: 5.0,
             sample_rate_hz: 20.0,
             min_hz: 0.1,
             max_hz: 5.0,
@@ -73,7 +125,8 @@ impl Default for CycleDetectionConfig {
 
 impl CycleDetectionConfig {
     /// Checks that the rates and band make sense: positive finite `sample_rate_hz`,
-    /// `0 ≤ min_hz < max_hz`, finite `drift_cutoff_hz ≥ 0`, `zero_pad_factor ≥ 1`.
+    /// `0 ≤ min_hz < max_hz`, finite `drift_cutoff_hz ≥ 0`, `zero_pad_factor ≥ 1`,
+    /// `harmonics ≥ 1`, `0 < min_line_fraction ≤ 1` and `min_line_snr ≥ 1`.
     pub fn validate(&self) -> Result<(), SpectrumError> {
         let bad = |field, value| Err(SpectrumError::InvalidConfig { field, value });
         if !(self.sample_rate_hz.is_finite() && self.sample_rate_hz > 0.0) {
@@ -91,20 +144,29 @@ impl CycleDetectionConfig {
         if self.zero_pad_factor == 0 {
             return bad("zero_pad_factor", 0.0);
         }
+        if self.harmonics == 0 {
+            return bad("harmonics", 0.0);
+        }
+        if !(self.min_line_fraction > 0.0 && self.min_line_fraction <= 1.0) {
+            return bad("min_line_fraction", self.min_line_fraction);
+        }
+        if !(self.min_line_snr >= 1.0 && self.min_line_snr.is_finite()) {
+            return bad("min_line_snr", self.min_line_snr);
+        }
         Ok(())
     }
 }
 
-/// The dominant oscillation of a signal.
+/// The cycle of a signal.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CycleEstimate {
-    /// Dominant frequency `f*` (Hz), inside `[min_hz, max_hz]`.
+    /// Cycle frequency `f*` (Hz), inside `[min_hz, max_hz]`.
     pub frequency_hz: f64,
     /// Cycle length `H = ⌊f_s / f*⌋` (control steps), at least 2.
     pub period_steps: usize,
-    /// Estimated amplitude of the dominant component (signal units, e.g. N): the interpolated
-    /// peak `|X|` scaled by `2/Σw` of the Hann window, so a pure sinusoid of amplitude `A` gives
-    /// ≈ `A`.
+    /// Estimated amplitude of the component at `f*` (signal units, e.g. N): the spectrum's
+    /// `|X|` there (interpolated at the refined peak for `dominant`) scaled by `2/Σw` of the
+    /// Hann window, so a pure sinusoid of amplitude `A` gives ≈ `A`.
     pub peak_magnitude: f64,
 }
 
@@ -282,14 +344,78 @@ impl CycleDetector {
             return Err(SpectrumError::NoEnergy);
         }
 
-        let (offset, log_peak) = self.refine(k);
-        let frequency_hz =
-            ((k as f64 + offset) * bin_hz).clamp(self.cfg.min_hz, self.cfg.max_hz.min(0.5 * self.cfg.sample_rate_hz));
+        let nyquist_hz = 0.5 * self.cfg.sample_rate_hz;
+        let (frequency_hz, peak_magnitude) = match self.cfg.method {
+            CycleMethod::Dominant => {
+                let (offset, log_peak) = self.refine(k);
+                ((k as f64 + offset) * bin_hz, 2.0 * log_peak.exp() / self.window_sum)
+            }
+            CycleMethod::Fundamental => {
+                let (offset, _) = self.refine(k);
+                let dominant = k as f64 + offset;
+                // The Hann main lobe's half-width is 2 bins of the unpadded transform.
+                let resolvable = (2 * m).div_ceil(n);
+                // Harmonics of a periodic signal are exact multiples; a quarter of an unpadded
+                // bin allows for the peak's location on the padded grid and for neighbouring
+                // lines pulling it, not for leakage peaks that merely lie near a multiple.
+                let tolerance = 0.25 * m as f64 / n as f64;
+                let order = self.harmonic_order(dominant, lo.max(resolvable), hi, tolerance);
+                let fundamental = dominant / order as f64;
+                let bin = (fundamental.round() as usize).min(last_bin);
+                (fundamental * bin_hz, 2.0 * self.spectrum[bin].norm() / self.window_sum)
+            }
+        };
+        let frequency_hz = frequency_hz.clamp(self.cfg.min_hz, self.cfg.max_hz.min(nyquist_hz));
         Ok(CycleEstimate {
             frequency_hz,
             period_steps: cycle_length(self.cfg.sample_rate_hz, frequency_hz),
-            peak_magnitude: 2.0 * log_peak.exp() / self.window_sum,
+            peak_magnitude,
         })
+    }
+
+    /// The order `m` of the dominant line (at fractional bin `dominant`) as a harmonic of the
+    /// cycle: the smallest `m ≤ harmonics` whose multiples of `dominant / m` explain the most
+    /// line magnitude among the lines in `lo..=hi` (see the [module docs](self)); a line is
+    /// explained when it lies within `tolerance` bins of a multiple. Candidates below bin `lo`
+    /// are not tried.
+    fn harmonic_order(&self, dominant: f64, lo: usize, hi: usize, tolerance: f64) -> usize {
+        let last = self.spectrum.len() - 1;
+        let mag = |j: usize| self.spectrum[j].norm();
+        if lo > hi {
+            return 1;
+        }
+        let mut band: Vec<f64> = (lo..=hi).map(mag).collect();
+        band.sort_by(f64::total_cmp);
+        let floor = band[band.len() / 2];
+        let threshold =
+            (self.cfg.min_line_fraction * mag(dominant.round() as usize)).max(self.cfg.min_line_snr * floor);
+        let lines: Vec<(f64, f64)> = (lo.max(1)..=hi.min(last - 1))
+            .filter(|&j| mag(j) > mag(j - 1) && mag(j) >= mag(j + 1) && mag(j) >= threshold)
+            .map(|j| (j as f64, mag(j)))
+            .collect();
+        let explained = |spacing: f64| -> f64 {
+            lines
+                .iter()
+                .filter(|(j, _)| {
+                    let h = (j / spacing).round();
+                    h >= 1.0 && (j - h * spacing).abs() <= tolerance
+                })
+                .map(|(_, a)| a)
+                .sum()
+        };
+        let mut best = (1, explained(dominant));
+        for order in 2..=self.cfg.harmonics {
+            let spacing = dominant / order as f64;
+            if spacing < lo as f64 {
+                break;
+            }
+            let e = explained(spacing);
+            // Strictly more, by more than round-off: ties keep the shorter period.
+            if e > best.1 * (1.0 + 1e-9) {
+                best = (order, e);
+            }
+        }
+        best.0
     }
 
     /// Sub-bin offset of the peak at bin `k` in `[−½, ½]` and the log magnitude at the vertex,
@@ -372,6 +498,79 @@ mod tests {
         assert_relative_eq!(est.peak_magnitude, 1.0, max_relative = 0.05);
     }
 
+    fn detect_with(method: CycleMethod, x: &[f64]) -> CycleEstimate {
+        CycleDetector::new(CycleDetectionConfig { method, ..Default::default() }).detect(x).unwrap()
+    }
+
+    /// Fundamental `a1` and second harmonic `a2` of a `f0` stroke, 18 s at 20 Hz.
+    fn two_harmonics(f0: f64, a1: f64, a2: f64) -> Vec<f64> {
+        (0..360)
+            .map(|t| {
+                let s = t as f64 / FS;
+                0.1 + a1 * (2.0 * PI * f0 * s).sin() + a2 * (2.0 * PI * 2.0 * f0 * s + 0.7).sin()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn second_harmonic_three_times_the_fundamental_still_gives_the_gait_period() {
+        // Two lift pulses per stroke: the 1.16 Hz line is 3× the 0.58 Hz one.
+        let x = two_harmonics(0.58, 0.1, 0.3);
+        let fund = detect_with(CycleMethod::Fundamental, &x);
+        assert!((fund.frequency_hz - 0.58).abs() < 2e-3, "{fund:?}");
+        assert_eq!(fund.period_steps, 34); // ⌊20 / 0.58⌋ = ⌊34.48⌋
+        assert_relative_eq!(fund.peak_magnitude, 0.1, max_relative = 0.05);
+        // The paper's literal rule halves the cycle.
+        let dom = detect_with(CycleMethod::Dominant, &x);
+        assert!((dom.frequency_hz - 1.16).abs() < 2e-3, "{dom:?}");
+        assert_eq!(dom.period_steps, 17);
+        assert_relative_eq!(dom.peak_magnitude, 0.3, max_relative = 0.05);
+    }
+
+    #[test]
+    fn a_fundamental_counts_once_it_is_a_line_of_its_own() {
+        // The fundamental needs `min_line_fraction` (5 %) of the dominant peak to count.
+        let below = detect_with(CycleMethod::Fundamental, &two_harmonics(0.5, 0.03, 1.0));
+        assert!((below.frequency_hz - 1.0).abs() < 2e-3, "{below:?}");
+        let above = detect_with(CycleMethod::Fundamental, &two_harmonics(0.5, 0.08, 1.0));
+        assert!((above.frequency_hz - 0.5).abs() < 2e-3, "{above:?}");
+        assert_eq!(above.period_steps, 40);
+        // The knob moves the line: at 10 % the 8 % fundamental is leakage again.
+        let cfg = CycleDetectionConfig { min_line_fraction: 0.10, ..Default::default() };
+        let strict = CycleDetector::new(cfg).detect(&two_harmonics(0.5, 0.08, 1.0)).unwrap();
+        assert!((strict.frequency_hz - 1.0).abs() < 2e-3, "{strict:?}");
+        // A weak fundamental in sensor noise louder than it is not a line either.
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let noise = Normal::new(0.0, 0.5).unwrap();
+        let noisy: Vec<f64> = two_harmonics(0.5, 0.08, 1.0).iter().map(|x| x + noise.sample(&mut rng)).collect();
+        assert!((detect_with(CycleMethod::Fundamental, &noisy).frequency_hz - 1.0).abs() < 5e-3);
+    }
+
+    #[test]
+    fn only_even_harmonics_means_the_shorter_period() {
+        // Lift with no odd harmonics at all repeats every half stroke: that is its cycle.
+        let x: Vec<f64> = (0..360)
+            .map(|t| {
+                let s = t as f64 / FS;
+                (2.0 * PI * 1.0 * s).sin() + 0.5 * (2.0 * PI * 2.0 * s).sin() + 0.25 * (2.0 * PI * 3.0 * s).sin()
+            })
+            .collect();
+        let est = detect_with(CycleMethod::Fundamental, &x);
+        assert!((est.frequency_hz - 1.0).abs() < 2e-3, "{est:?}");
+        // 20 steps, or 19 where the estimate lands a hair above 1 Hz (H floors); never 40.
+        assert!((19..=20).contains(&est.period_steps), "{est:?}");
+    }
+
+    #[test]
+    fn a_pure_tone_gives_the_same_cycle_by_either_method() {
+        for f in [0.2, 0.45, 0.9, 1.7, 3.3] {
+            let x = tone(360, f, 1.0, 0.3);
+            let (a, b) = (detect_with(CycleMethod::Fundamental, &x), detect_with(CycleMethod::Dominant, &x));
+            assert_eq!(a.period_steps, b.period_steps, "f = {f}");
+            assert!((a.frequency_hz - b.frequency_hz).abs() < 1e-3, "f = {f}: {a:?} vs {b:?}");
+        }
+    }
+
     #[test]
     fn clean_tones_across_the_band() {
         let mut f = 0.15;
@@ -429,6 +628,17 @@ mod tests {
         ));
         let cfg = CycleDetectionConfig { zero_pad_factor: 0, ..Default::default() };
         assert!(cfg.validate().is_err());
+        for fraction in [0.0, -0.5, 1.5, f64::NAN] {
+            let cfg = CycleDetectionConfig { min_line_fraction: fraction, ..Default::default() };
+            assert!(matches!(cfg.validate(), Err(SpectrumError::InvalidConfig { field: "min_line_fraction", .. })));
+        }
+        let cfg = CycleDetectionConfig { min_line_snr: 0.5, ..Default::default() };
+        assert!(matches!(cfg.validate(), Err(SpectrumError::InvalidConfig { field: "min_line_snr", .. })));
+        let cfg = CycleDetectionConfig { harmonics: 0, ..Default::default() };
+        assert!(matches!(cfg.validate(), Err(SpectrumError::InvalidConfig { field: "harmonics", .. })));
+        let parsed: CycleDetectionConfig = serde_json::from_str(r#"{"method": "dominant"}"#).unwrap();
+        assert_eq!(parsed.method, CycleMethod::Dominant);
+        assert!(serde_json::from_str::<CycleDetectionConfig>(r#"{"method": "loudest"}"#).is_err());
         CycleDetectionConfig::default().validate().unwrap();
     }
 

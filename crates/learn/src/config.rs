@@ -144,10 +144,18 @@ pub struct PpoConfig {
     pub normalizer: NormalizerMode,
     /// Network architecture, shared by policy and critics.
     pub network: NetworkConfig,
-    /// Dominant-frequency search for the cost (defaults: the paper's 0.1–5 Hz at 20 Hz).
+    /// Cycle search for the cost (defaults: the fundamental in the paper's 0.1–5 Hz at 20 Hz).
     pub cycle_detection: CycleDetectionConfig,
     /// Cycle length used when none is detected (steps). Default: 40 (0.5 Hz at 20 Hz).
     pub fallback_period_steps: usize,
+
+    // ---- monitoring -------------------------------------------------------------------------
+    /// After every `eval_every`-th training episode, one extra episode with the policy's mean
+    /// action (no exploration noise, its own env seed stream), logged as `Eval/EpRet`,
+    /// `Eval/EpCost` and `Eval/EpAvgCost` (NaN on the other rows): the quantity Table I reports,
+    /// followed as training goes, so a reader sees whether the cost has settled. 0 disables it.
+    /// On a rig each one is an extra carriage run. Default: 20.
+    pub eval_every: u64,
 
     // ---- imitation ----------------------------------------------------------------------------
     /// Behaviour-cloning settings (used by [`crate::imitation`]).
@@ -187,6 +195,7 @@ impl Default for PpoConfig {
             network: NetworkConfig::default(),
             cycle_detection: CycleDetectionConfig::default(),
             fallback_period_steps: 40,
+            eval_every: 20,
             imitation: ImitationConfig::default(),
         }
     }

@@ -22,7 +22,7 @@ pub struct EpisodeLog {
     pub lagrange_multiplier: f64,
     /// Detected cycle length `H` (steps) (`Metrics/CycleLength`).
     pub cycle_length: usize,
-    /// Dominant Fz frequency (Hz) (`Metrics/CycleFrequency`).
+    /// Cycle frequency of Fz (Hz) (`Metrics/CycleFrequency`).
     pub cycle_frequency_hz: f64,
     /// Whether the cycle was detected rather than the fallback (`Metrics/CycleDetected`).
     pub cycle_detected: bool,
@@ -38,6 +38,13 @@ pub struct EpisodeLog {
     pub loss_reward_critic: f64,
     /// Cost-critic loss (`Loss/Loss_cost_critic`).
     pub loss_cost_critic: f64,
+    /// Return of the mean-action evaluation episode after this update (`Eval/EpRet`); NaN on
+    /// episodes without one (see `PpoConfig::eval_every`).
+    pub eval_ep_ret: f64,
+    /// Its cost `Σ c_t` (`Eval/EpCost`); NaN without an evaluation.
+    pub eval_ep_cost: f64,
+    /// Its average cost per step (`Eval/EpAvgCost`); NaN without an evaluation.
+    pub eval_ep_avg_cost: f64,
     /// Fraction of clipped ratios (`Train/ClipFraction`).
     pub clip_fraction: f64,
     /// Fraction of steps whose upper bound was widened to `1 + ε_hi` (`Train/HighClipFraction`).
@@ -72,6 +79,9 @@ impl EpisodeLog {
             ("Metrics/CycleFrequency", self.cycle_frequency_hz),
             ("Metrics/CycleDetected", if self.cycle_detected { 1.0 } else { 0.0 }),
             ("PID/Error", self.pid_error),
+            ("Eval/EpRet", self.eval_ep_ret),
+            ("Eval/EpCost", self.eval_ep_cost),
+            ("Eval/EpAvgCost", self.eval_ep_avg_cost),
             ("Loss/Loss_pi", self.loss_pi),
             ("Loss/Loss_step", self.loss_step),
             ("Loss/Loss_cycle", self.loss_cycle),

@@ -7,13 +7,14 @@ mod common;
 use common::{demonstrations, Oscillator};
 use safeswim_learn::checkpoint;
 use safeswim_learn::config::{CostHandling, PpoConfig};
-use safeswim_learn::eval::evaluate;
+use safeswim_learn::eval::{evaluate, inference_episode};
 use safeswim_learn::imitation::imitate;
 use safeswim_learn::log::EpisodeLog;
 use safeswim_learn::model::ModelSnapshot;
 use safeswim_learn::net_config::NetworkConfig;
 use safeswim_learn::preset::Preset;
-use safeswim_learn::trainer::{Initialization, Trainer};
+use safeswim_learn::rollout::CostModel;
+use safeswim_learn::trainer::{periodic_eval_env_seed, Initialization, Trainer};
 use safeswim_learn::LearnError;
 
 const STEPS: usize = 60;
@@ -26,6 +27,8 @@ fn small_config(seed: u64) -> PpoConfig {
         minibatch_steps: 30,
         cost_limit: 0.0,
         ep_warm: 1,
+        // An evaluation after every episode: every log column is then finite and comparable.
+        eval_every: 1,
         network: NetworkConfig {
             window: 8,
             d_model: 16,
@@ -124,6 +127,40 @@ fn resumed_run_equals_the_uninterrupted_run_bit_for_bit() {
     let b = checkpoint::read(&half_ckpt).unwrap();
     assert_eq!(a.tensors, b.tensors, "weights or optimiser moments differ");
     assert_eq!(a.state, b.state, "PID, RNG, normaliser or counters differ");
+}
+
+/// The periodic evaluation is the mean-action episode of the policy just updated, on its own
+/// seed stream, and leaves the training it interleaves with untouched.
+#[test]
+fn periodic_evaluation_is_the_mean_action_episode_and_changes_no_training_number() {
+    let training_columns =
+        |l: &EpisodeLog| l.columns().into_iter().filter(|(k, _)| !k.starts_with("Eval/")).collect::<Vec<_>>();
+    let quiet = PpoConfig { eval_every: 0, ..small_config(5) };
+    let every_2 = PpoConfig { eval_every: 2, ..small_config(5) };
+    let a = run(&mut trainer(quiet), &mut Oscillator::new(STEPS), 4);
+    let mut t = trainer(every_2.clone());
+    let mut env = Oscillator::new(STEPS);
+    let mut b = Vec::new();
+    for k in 0..4u64 {
+        let log = without_times(t.run_episode(&mut env).unwrap());
+        if (k + 1) % 2 == 0 {
+            // An independent evaluation of the model as it stands after this update.
+            let trace =
+                inference_episode(&mut t.model().runner(), &mut Oscillator::new(STEPS), periodic_eval_env_seed(5, k))
+                    .unwrap();
+            let cost = CostModel::new(every_2.cycle_detection, every_2.fallback_period_steps).evaluate(&trace.fz);
+            assert_eq!(log.eval_ep_ret, trace.episode_reward, "episode {k}");
+            assert_eq!(log.eval_ep_cost, cost.total());
+            assert_eq!(log.eval_ep_avg_cost, cost.average());
+        } else {
+            assert!(log.eval_ep_ret.is_nan() && log.eval_ep_cost.is_nan() && log.eval_ep_avg_cost.is_nan());
+        }
+        b.push(log);
+    }
+    for (x, y) in a.iter().zip(&b) {
+        assert!(x.eval_ep_ret.is_nan());
+        assert_eq!(training_columns(x), training_columns(y));
+    }
 }
 
 #[test]

@@ -13,7 +13,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use safeswim_core::online_cycle::OnlineCycleConfig;
-use safeswim_core::spectrum::{CycleDetectionConfig, CycleDetector};
+use safeswim_core::spectrum::{CycleDetectionConfig, CycleDetector, CycleMethod};
 use safeswim_sim::{QuadrupedParams, TowingTankParams};
 
 fn value_err(e: impl ToString) -> PyErr {
@@ -310,15 +310,30 @@ impl PyQuadruped {
 
 /// The episode-level cycle and costs the trainer computes after an episode (DFT over the whole
 /// `fz`, fallback `fallback_period_steps` when nothing oscillates): `(H, detected, costs)`.
+/// `method` is `"fundamental"` (default) or `"dominant"`.
 #[pyfunction]
-#[pyo3(signature = (fz, fallback_period_steps=40, sample_rate_hz=20.0))]
-fn episode_cost(fz: Vec<f64>, fallback_period_steps: usize, sample_rate_hz: f64) -> (usize, bool, Vec<f64>) {
-    let cfg = CycleDetectionConfig { sample_rate_hz, ..CycleDetectionConfig::default() };
+#[pyo3(signature = (fz, fallback_period_steps=40, sample_rate_hz=20.0, method="fundamental"))]
+fn episode_cost(
+    fz: Vec<f64>,
+    fallback_period_steps: usize,
+    sample_rate_hz: f64,
+    method: &str,
+) -> PyResult<(usize, bool, Vec<f64>)> {
+    let method = match method {
+        "fundamental" => CycleMethod::Fundamental,
+        "dominant" => CycleMethod::Dominant,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "unknown cycle method {other:?}: expected \"fundamental\" or \"dominant\""
+            )))
+        }
+    };
+    let cfg = CycleDetectionConfig { sample_rate_hz, method, ..CycleDetectionConfig::default() };
     let (h, detected) = match CycleDetector::new(cfg).detect(&fz) {
         Ok(est) => (est.period_steps, true),
         Err(_) => (fallback_period_steps.max(2), false),
     };
-    (h, detected, safeswim_core::cost::half_cycle_costs(&fz, h))
+    Ok((h, detected, safeswim_core::cost::half_cycle_costs(&fz, h)))
 }
 
 /// The native module.

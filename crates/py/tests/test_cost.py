@@ -26,12 +26,22 @@ def test_online_cost_agrees_with_episode_cost_on_a_steady_sinusoidal_gait():
         hs.append(info["cycle_steps"])
     h, detected, offline = episode_cost(fz)
     assert detected
-    # The lift of this gait is dominated by its fundamental or by the second harmonic (the web
-    # lifts on both strokes); either way the trainer's H divides the gait's period.
-    assert min(abs(h - fs / f), abs(h - fs / (2 * f))) <= 1, h
+    # The fundamental detector finds the gait's own period, whether the lift's strongest line is
+    # the fundamental or the second harmonic (the web lifts on both strokes).
+    assert abs(h - fs / f) <= 1, h
+    # The paper's largest-peak rule finds the period or half of it.
+    h_dom, _, _ = episode_cost(fz, method="dominant")
+    assert min(abs(h_dom - fs / f), abs(h_dom - fs / (2 * f))) <= 1, h_dom
     # After the warm-up the online H is the episode's H and every cost is the same number.
     settled = max(i + 1 for i, x in enumerate(hs) if x != h) if any(x != h for x in hs) else 0
     assert settled <= 80 + 3 * h, (settled, hs)  # warm-up of 80 steps, then about two cycles
     np.testing.assert_array_equal(np.array(costs[settled:]), offline[settled:])
     # Before it the online cost is causal and may differ; both start zero-padded (c_0 = |Fz_0|).
     assert costs[0] == abs(fz[0]) == offline[0]
+
+
+def test_unknown_cycle_method_is_refused():
+    import pytest
+
+    with pytest.raises(ValueError, match="loudest"):
+        episode_cost([0.0, 1.0] * 20, method="loudest")

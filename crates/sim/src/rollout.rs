@@ -80,7 +80,7 @@ pub struct GaitMetrics {
     pub average_cost: f64,
     /// Cycle length H (control steps) used for the cost.
     pub period_steps: usize,
-    /// Dominant frequency of Fz (Hz), or the gait frequency when Fz had no clear peak.
+    /// Cycle frequency of Fz (Hz, [`safeswim_core::spectrum`]), or the gait frequency when Fz had no clear peak.
     pub frequency_hz: f64,
     /// Undiscounted sum of rewards.
     pub episode_reward: f64,

@@ -115,7 +115,9 @@ impl Session {
             // Log first, checkpoint second: a kill in between leaves a row the checkpoint does
             // not cover, which the resume drops and recomputes identically.
             self.progress.push(cols.iter().map(|(_, v)| *v).collect())?;
-            let scalars: Vec<(&str, f32)> = cols.iter().map(|(k, v)| (*k, *v as f32)).collect();
+            // Rows without a periodic evaluation carry NaN in its columns: no scalar there.
+            let scalars: Vec<(&str, f32)> =
+                cols.iter().filter(|(_, v)| v.is_finite()).map(|(k, v)| (*k, *v as f32)).collect();
             self.tb.add_scalars(log.episode as i64, wall_time_now(), &scalars)?;
             self.tb.flush()?;
             self.trainer.save_checkpoint(&self.dir.checkpoint()).context("writing the checkpoint")?;

@@ -1,7 +1,8 @@
 //! The episode's cycle and the per-step lift cost, computed after the episode as on the rig.
 //!
-//! The dominant frequency `f*` of the episode's filtered `Fz` gives the cycle length
-//! `H = ⌊f_s/f*⌋` ([`safeswim_core::spectrum`]), and `c_t = |Fz_t + Fz_{t−⌊H/2⌋}|`
+//! The cycle frequency `f*` of the episode's filtered `Fz` (its fundamental by default) gives
+//! the cycle length `H = ⌊f_s/f*⌋` ([`safeswim_core::spectrum`]), and
+//! `c_t = |Fz_t + Fz_{t−⌊H/2⌋}|`
 //! ([`safeswim_core::cost`], zero-padded before the first half cycle).
 //!
 //! When no cycle can be detected (a limb standing still, an episode too short), the learner
@@ -17,7 +18,7 @@ use safeswim_core::spectrum::{CycleDetectionConfig, CycleDetector};
 pub struct EpisodeCost {
     /// Cycle length `H` used (steps).
     pub period_steps: usize,
-    /// Dominant frequency `f*` (Hz); `NaN`-free: the fallback's frequency when not detected.
+    /// Cycle frequency `f*` (Hz); `NaN`-free: the fallback's frequency when not detected.
     pub frequency_hz: f64,
     /// Whether `H` came from the spectrum (`false`: the fallback was used).
     pub detected: bool,

@@ -3,4 +3,4 @@
 mod persist;
 mod run;
 
-pub use run::{episode_env_seed, Initialization, Trainer};
+pub use run::{episode_env_seed, periodic_eval_env_seed, Initialization, Trainer};

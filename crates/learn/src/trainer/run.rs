@@ -11,7 +11,10 @@
 //! 4. **values and old log-probabilities**: one banded pass of each network over the whole
 //!    episode on the inference device;
 //! 5. **advantages**, upper clip bounds and the **PPO update** ([`crate::ppo`]);
-//! 6. the running normaliser folds in the episode's observations.
+//! 6. the running normaliser folds in the episode's observations;
+//! 7. every `eval_every` episodes, one mean-action episode of the updated policy on its own env
+//!    seed stream ([`periodic_eval_env_seed`]), logged as `Eval/…`. The next training episode
+//!    resets the env with its own seed, so the evaluation changes nothing that follows it.
 //!
 //! [`Trainer::save_checkpoint`] after an episode stores everything that determines the future —
 //! weights, Adam moments, PID state, normaliser, both RNG positions, the episode counter — so
@@ -21,6 +24,7 @@
 use crate::agent::{derive_seed, inference_device, training_device, Agent};
 use crate::config::{AsymCondition, CostHandling, PpoConfig};
 use crate::error::{LearnError, Result};
+use crate::eval::inference_episode;
 use crate::log::EpisodeLog;
 use crate::model::{ActionFrame, ModelSnapshot};
 use crate::nets::MaskCache;
@@ -44,6 +48,7 @@ use std::time::Instant;
 const STREAM_SAMPLE: u64 = 21;
 const STREAM_SHUFFLE: u64 = 22;
 const STREAM_ENV: u64 = 23;
+const STREAM_PERIODIC_EVAL: u64 = 24;
 
 /// How training starts.
 #[derive(Debug, Clone)]
@@ -57,6 +62,12 @@ pub enum Initialization {
 /// The env seed of episode `episode` of a run with master seed `seed`.
 pub fn episode_env_seed(seed: u64, episode: u64) -> u64 {
     derive_seed(derive_seed(seed, STREAM_ENV), episode)
+}
+
+/// The env seed of the mean-action evaluation after episode `episode` (0-based) of a run with
+/// master seed `seed`.
+pub fn periodic_eval_env_seed(seed: u64, episode: u64) -> u64 {
+    derive_seed(derive_seed(seed, STREAM_PERIODIC_EVAL), episode)
 }
 
 /// A training run in progress.
@@ -341,6 +352,23 @@ impl Trainer {
             self.agent.policy.log_std.val().into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default();
         let entropy = log_std.iter().map(|&l| l as f64 + 0.5 * (crate::nets::policy::LN_2PI + 1.0)).sum();
         let policy_std = log_std.iter().map(|&l| (l as f64).exp()).sum::<f64>() / log_std.len().max(1) as f64;
+        let time_update_s = t1.elapsed().as_secs_f64();
+
+        // 7. Periodic deterministic evaluation.
+        let (eval_ep_ret, eval_ep_cost, eval_ep_avg_cost) = if self.cfg.eval_every > 0
+            && self.episode.is_multiple_of(self.cfg.eval_every)
+        {
+            let mut runner = PolicyRunner::new(&self.agent.policy, self.normalizer.clone(), self.cfg.network.bands());
+            let trace =
+                inference_episode(&mut runner, env, periodic_eval_env_seed(self.cfg.seed, k)).map_err(|e| match e {
+                    LearnError::Env { step, source, .. } => LearnError::Env { episode: k, step, source },
+                    other => other,
+                })?;
+            let c = self.cost_model.evaluate(&trace.fz);
+            (trace.episode_reward, c.total(), c.average())
+        } else {
+            (f64::NAN, f64::NAN, f64::NAN)
+        };
         Ok(EpisodeLog {
             episode: k,
             ep_ret: self.buffer.episode_return(),
@@ -352,6 +380,9 @@ impl Trainer {
             cycle_frequency_hz: cost.frequency_hz,
             cycle_detected: cost.detected,
             pid_error,
+            eval_ep_ret,
+            eval_ep_cost,
+            eval_ep_avg_cost,
             loss_pi: stats.loss_actor,
             loss_step: stats.loss_step,
             loss_cycle: stats.loss_cycle,
@@ -365,7 +396,7 @@ impl Trainer {
             policy_std,
             grad_norm: stats.grad_norm_actor,
             time_rollout_s,
-            time_update_s: t1.elapsed().as_secs_f64(),
+            time_update_s,
         })
     }
 

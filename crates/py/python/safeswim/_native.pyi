@@ -62,5 +62,5 @@ class Quadruped:
     def observation_bounds(self) -> Tuple[bytes, bytes]: ...
 
 def episode_cost(
-    fz: Sequence[float], fallback_period_steps: int = 40, sample_rate_hz: float = 20.0
+    fz: Sequence[float], fallback_period_steps: int = 40, sample_rate_hz: float = 20.0, method: str = "fundamental"
 ) -> Tuple[int, bool, List[float]]: ...

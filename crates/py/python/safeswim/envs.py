@@ -268,9 +268,13 @@ class QuadrupedSwimEnv(gym.Env):
         return _vec(obs).astype(np.float32), float(reward), bool(terminated), bool(truncated), info
 
 
-def episode_cost(fz: Sequence[float], fallback_period_steps: int = 40, sample_rate_hz: float = 20.0):
+def episode_cost(
+    fz: Sequence[float], fallback_period_steps: int = 40, sample_rate_hz: float = 20.0, method: str = "fundamental"
+):
     """The trainer's episode-level cost: ``(H, detected, costs)`` from the whole episode's ``fz``
     (DFT over the episode, ``c_t = |Fz_t + Fz_{t-H/2}|``). Compare with the per-step
-    ``info["cost"]``: after the online estimator's warm-up on a steady gait they are equal."""
-    h, detected, costs = _native.episode_cost([float(x) for x in fz], fallback_period_steps, sample_rate_hz)
+    ``info["cost"]``: after the online estimator's warm-up on a steady gait they are equal.
+    ``method`` picks the cycle's spectral line: ``"fundamental"`` (harmonic sum, the default)
+    or ``"dominant"`` (the largest peak, the paper's rule); anything else raises ``ValueError``."""
+    h, detected, costs = _native.episode_cost([float(x) for x in fz], fallback_period_steps, sample_rate_hz, method)
     return h, detected, np.asarray(costs)

@@ -1,4 +1,4 @@
-//! The report's figures: learning curves (Fig. 2, 3), quadruped distances (Fig. 4), force
+//! The report's figures: learning curves with 95 % bootstrap bands over seeds (Fig. 2, 3), quadruped distances (Fig. 4), force
 //! statistics (Fig. 5) and joint trajectories over one cycle (Fig. 6).
 
 use super::summary::{label, Results};
@@ -11,7 +11,7 @@ use crate::plot::{
 use crate::progress::ProgressLog;
 use crate::run_dir::RunDir;
 use anyhow::Result;
-use safeswim_learn::eval::mean_std;
+use safeswim_core::stats::{self, Aggregate, BootstrapConfig};
 use safeswim_learn::preset::Preset;
 
 const BASELINES: [&str; 5] = ["ppo", "ppo-penalty", "cppo-pid", "cppo-pid-h", "acppo-pid"];
@@ -28,10 +28,18 @@ fn smooth(x: &[f64], w: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Mean ± std over seeds of a progress column, per episode (seeds that ran shorter drop out).
-fn curve(r: &Results, l: &Layout, method: &str, column: &str) -> Result<Vec<(f64, f64, f64)>> {
+/// Resamples per point of a learning curve's confidence band (fewer than the report's tables:
+/// a curve has hundreds of points).
+const CURVE_BOOTSTRAP: BootstrapConfig = BootstrapConfig { reps: 1000, confidence: 0.95, seed: 0 };
+
+/// Per episode, the mean over seeds of a progress column and its 95 % bootstrap confidence
+/// interval over seeds (seeds that ran shorter drop out). Training columns are smoothed by a
+/// moving average first; `Eval/…` columns keep only the rows with an evaluation (the others
+/// are NaN) and are not smoothed.
+fn curve(r: &Results, l: &Layout, method: &str, column: &str) -> Result<Vec<(f64, f64, f64, f64)>> {
     let preset: Preset = method.parse().map_err(|e| anyhow::anyhow!("{e}"))?;
-    let w = (r.profile.train.episodes as usize / 40).max(1);
+    let periodic = column.starts_with("Eval/");
+    let w = if periodic { 1 } else { (r.profile.train.episodes as usize / 40).max(1) };
     let mut per_seed = Vec::new();
     for &seed in &r.profile.train.seeds {
         let dir = RunDir::at(&l.run(preset, seed));
@@ -39,23 +47,29 @@ fn curve(r: &Results, l: &Layout, method: &str, column: &str) -> Result<Vec<(f64
         per_seed.push(smooth(&log.column(column).unwrap_or_default(), w));
     }
     let n = per_seed.iter().map(Vec::len).max().unwrap_or(0);
-    Ok((0..n)
-        .map(|i| {
-            let v: Vec<f64> = per_seed.iter().filter_map(|s| s.get(i).copied()).collect();
-            let (m, s) = mean_std(&v);
-            (i as f64, m, s)
-        })
-        .collect())
+    let mut points = Vec::new();
+    for i in 0..n {
+        let v: Vec<f64> = per_seed.iter().filter_map(|s| s.get(i).copied()).filter(|x| x.is_finite()).collect();
+        if v.is_empty() {
+            continue;
+        }
+        let ci = stats::bootstrap_ci(&[v.as_slice()], Aggregate::Mean, &CURVE_BOOTSTRAP)?;
+        points.push((i as f64, ci.point, ci.lo, ci.hi));
+    }
+    Ok(points)
 }
 
 fn learning_figure(r: &Results, l: &Layout, methods: &[&str], file: &str, title: &str) -> Result<()> {
     let ran: Vec<&str> = methods.iter().copied().filter(|m| r.method(m).is_some()).collect();
-    let mut reward = Vec::new();
-    let mut cost = Vec::new();
+    let (mut reward, mut cost, mut eval_cost) = (Vec::new(), Vec::new(), Vec::new());
     for (i, m) in ran.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
-        reward.push(BandSeries { label: label(m).into(), color, points: curve(r, l, m, "Metrics/EpRet")? });
-        cost.push(BandSeries { label: label(m).into(), color, points: curve(r, l, m, "Metrics/EpAvgCost")? });
+        let series = |column| -> Result<BandSeries> {
+            Ok(BandSeries { label: label(m).into(), color, points: curve(r, l, m, column)? })
+        };
+        reward.push(series("Metrics/EpRet")?);
+        cost.push(series("Metrics/EpAvgCost")?);
+        eval_cost.push(series("Eval/EpAvgCost")?);
     }
     write_band_panels(
         &l.figures().join(file),
@@ -71,6 +85,12 @@ fn learning_figure(r: &Results, l: &Layout, methods: &[&str], file: &str, title:
                 title: format!("{title}: average cost per step"),
                 y_label: "N".into(),
                 series: cost,
+                references: vec![("cost limit d".into(), r.cost_limit)],
+            },
+            BandPanel {
+                title: format!("{title}: average cost of the periodic mean-action evaluation"),
+                y_label: "N".into(),
+                series: eval_cost,
                 references: vec![("cost limit d".into(), r.cost_limit)],
             },
         ],

@@ -14,6 +14,7 @@
 mod claims;
 mod figures;
 pub mod profile;
+mod settle;
 mod summary;
 
 use crate::cmd::bf_search::{self, BfSearchArgs, LiftMetric};
@@ -21,7 +22,7 @@ use crate::cmd::eval::evaluate_run;
 use crate::cmd::imitate::{self, ImitateArgs};
 use crate::cmd::record_gait::{record_run, record_sinusoid};
 use crate::cmd::swim::{swim_trials, write_outputs, SwimReport};
-use crate::cmd::train::{Session, TrainArgs};
+use crate::cmd::train::{header, Session, TrainArgs};
 use crate::output::{ensure_dir, write_json};
 use crate::run_dir::RunDir;
 use anyhow::{bail, Context, Result};
@@ -44,8 +45,9 @@ use summary::{GaitEntry, MethodEval, Results};
 #[derive(Debug, Args)]
 pub struct ReproduceArgs {
     /// Embedded profile: `paper` (the paper's protocol: 5000 BF gaits, 8 methods × 3 seeds ×
-    /// 400 episodes, 3 evaluation rollouts, 2 gaits × 3 quadruped trials per method) or `quick`
-    /// (every stage, a few minutes).
+    /// 400 episodes, 3 evaluation rollouts, 2 gaits × 3 quadruped trials per method),
+    /// `rigorous` (the same with 10 seeds per method, for confidence intervals that decide) or
+    /// `quick` (every stage, a few minutes).
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// A custom profile (TOML of the same shape as `crates/cli/profiles/paper.toml`); overrides
@@ -346,6 +348,19 @@ fn stage_swim(p: &Profile, l: &Layout, gaits: &mut [GaitEntry], limb: &TowingTan
     Ok(())
 }
 
+/// The settling rule ([`settle`]) applied to every training run's `progress.csv`.
+fn settle_runs(p: &Profile, l: &Layout, cost_limit: f64) -> Result<Vec<(String, u64, settle::Settling)>> {
+    let mut out = Vec::new();
+    for preset in p.presets()? {
+        for &seed in &p.train.seeds {
+            let dir = RunDir::at(&l.run(preset, seed));
+            let log = crate::progress::ProgressLog::resume(&dir.progress(), header(), p.train.episodes as usize)?;
+            out.push((preset.name().to_string(), seed, settle::assess_log(&log, cost_limit)));
+        }
+    }
+    Ok(out)
+}
+
 fn resolve_profile(args: &ReproduceArgs) -> Result<Profile> {
     match &args.profile_file {
         Some(f) => Profile::load(f),
@@ -421,7 +436,8 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
     stage(7, "figures and report");
     let t = Instant::now();
     let cost_limit = RunDir::at(&l.run(p.presets()?[0], p.train.seeds[0])).read_config()?.cost_limit;
-    let results = Results { profile: p.clone(), cost_limit, methods, gaits };
+    let settling = settle_runs(&p, &l, cost_limit)?;
+    let results = Results { profile: p.clone(), cost_limit, methods, gaits, settling };
     ensure_dir(&l.figures())?;
     figures::write_all(&results, &l)?;
     timed("report", t, &mut timings)?;

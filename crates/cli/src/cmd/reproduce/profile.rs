@@ -1,7 +1,7 @@
 //! Reproduction profiles: how big each stage of `safeswim reproduce` is.
 //!
-//! Two are embedded: `paper` (the paper's protocol) and `quick` (a few-minute smoke run of every
-//! stage, used in CI). A custom profile is a TOML file of the same shape
+//! Three are embedded: `paper` (the paper's protocol, 3 seeds), `rigorous` (the same with 10
+//! seeds of every method) and `quick` (a few-minute smoke run of every stage, used in CI). A custom profile is a TOML file of the same shape
 //! (`--profile-file FILE`); see `crates/cli/profiles/*.toml` for the documented originals.
 
 use anyhow::{bail, Context, Result};
@@ -11,6 +11,8 @@ use std::path::Path;
 
 /// The embedded `paper` profile.
 pub const PAPER_TOML: &str = include_str!("../../../profiles/paper.toml");
+/// The embedded `rigorous` profile.
+pub const RIGOROUS_TOML: &str = include_str!("../../../profiles/rigorous.toml");
 /// The embedded `quick` profile.
 pub const QUICK_TOML: &str = include_str!("../../../profiles/quick.toml");
 
@@ -92,12 +94,15 @@ impl Profile {
         Ok(p)
     }
 
-    /// The embedded profile `name` (`quick` or `paper`).
+    /// The embedded profile `name` (`quick`, `paper` or `rigorous`).
     pub fn named(name: &str) -> Result<Self> {
         match name {
             "paper" => Self::from_toml(PAPER_TOML),
+            "rigorous" => Self::from_toml(RIGOROUS_TOML),
             "quick" => Self::from_toml(QUICK_TOML),
-            other => bail!("unknown profile {other:?}: expected quick or paper (or pass --profile-file FILE)"),
+            other => {
+                bail!("unknown profile {other:?}: expected quick, paper or rigorous (or pass --profile-file FILE)")
+            }
         }
     }
 
@@ -154,6 +159,13 @@ mod tests {
         assert_eq!((p.train.seeds.len(), p.train.episodes, p.eval.rollouts), (3, 400, 3));
         assert_eq!((p.swim.gaits_per_method, p.swim.trials, p.swim.seconds), (2, 3, 6.0));
         assert!(p.bf.samples >= 5000);
+        // `rigorous` is `paper` with ten seeds: seeds 0-2 are then the paper's own runs.
+        let r = Profile::named("rigorous").unwrap();
+        assert_eq!(r.train.seeds, (0..10).collect::<Vec<u64>>());
+        assert_eq!(
+            Profile { name: p.name.clone(), train: TrainStage { seeds: p.train.seeds.clone(), ..r.train }, ..r },
+            p
+        );
         let q = Profile::named("quick").unwrap();
         assert_eq!(q.presets().unwrap().len(), 8, "quick runs every method too");
         assert!(Profile::named("slow").is_err());

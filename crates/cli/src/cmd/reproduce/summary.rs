@@ -1,6 +1,7 @@
 //! What a reproduction found, and the report document built from it.
 
 use super::profile::Profile;
+use super::settle::{self, Settling};
 use super::Timings;
 use crate::cmd::swim::SwimReport;
 use crate::report::{Block, Document};
@@ -87,6 +88,8 @@ pub struct Results {
     pub methods: Vec<MethodEval>,
     /// Transferred gaits.
     pub gaits: Vec<GaitEntry>,
+    /// Whether each training run (method, seed) had settled by its end.
+    pub settling: Vec<(String, u64, Settling)>,
 }
 
 impl Results {
@@ -303,6 +306,27 @@ pub fn table_one_text(r: &Results) -> String {
     s
 }
 
+fn settling_rows(r: &Results) -> Vec<Vec<String>> {
+    let mut rows = Vec::new();
+    for preset in &r.profile.train.presets {
+        let runs: Vec<_> = r.settling.iter().filter(|(m, _, _)| m == preset).collect();
+        let settled = runs.iter().filter(|(_, _, s)| s.settled()).count();
+        let unsettled: Vec<String> = runs
+            .iter()
+            .filter(|(_, _, s)| !s.settled())
+            .map(|(_, seed, s)| {
+                format!("s{seed}: {:+.3} N, {:+.2} / {:.2}", s.cost_trend, s.lambda_trend, s.lambda_mean)
+            })
+            .collect();
+        rows.push(vec![
+            label(preset).to_string(),
+            format!("{settled}/{}", runs.len()),
+            if unsettled.is_empty() { "—".into() } else { unsettled.join("; ") },
+        ]);
+    }
+    rows
+}
+
 /// The report.
 pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::Claim]) -> Document {
     let p = &r.profile;
@@ -390,6 +414,26 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::Claim])
         .collect(),
         rows: statistics_rows(r),
     });
+    d.push(Block::Heading(2, "Did training settle?".into()));
+    d.push(Block::Para(format!(
+        "Table I evaluates each model after its last episode; that says where a method ends only if the run had \
+         stopped moving. A run counts as settled when, over its last {} training episodes (fewer in a shorter run), \
+         the least-squares trend of the average cost moves it by at most {:.0} % of d and the trend of λ moves it by \
+         at most {:.0} % of its mean (or by less than {} in absolute terms). `progress.csv` also carries a \
+         mean-action evaluation every few episodes (`Eval/EpRet`, `Eval/EpCost`, `Eval/EpAvgCost`), drawn in the \
+         learning curves' third panel.",
+        settle::WINDOW,
+        100.0 * settle::COST_DRIFT,
+        100.0 * settle::LAMBDA_DRIFT,
+        settle::LAMBDA_FLOOR
+    )));
+    d.push(Block::Table {
+        header: ["method", "settled runs", "not settled (seed: cost trend, λ trend / mean λ)"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        rows: settling_rows(r),
+    });
     d.push(Block::Heading(2, "Reward at equal cost".into()));
     match within_method_slope(r, &SLOPE_METHODS) {
         Some((beta, se, n)) => {
@@ -424,14 +468,15 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::Claim])
     });
     d.push(Block::Figure {
         file: "figures/fig2_baselines.svg".into(),
-        caption: "Fig. 2 — learning curves of the baselines: episode reward and average cost, mean ± std over seeds; \
-                  the dashed grey line is the cost limit."
+        caption: "Fig. 2 — learning curves of the baselines: training episode reward, training average cost and the \
+                  average cost of the periodic mean-action evaluation; lines are the mean over seeds, bands its 95 % \
+                  bootstrap confidence interval; the dashed grey line is the cost limit."
             .into(),
     });
     d.push(Block::Figure {
         file: "figures/fig3_ablations.svg".into(),
-        caption: "Fig. 3 — ablations of ACPPO-PID (cycle loss, asymmetric clipping, imitation learning), mean ± std \
-                  over seeds; dashed grey: cost limit."
+        caption: "Fig. 3 — ablations of ACPPO-PID (cycle loss, asymmetric clipping, imitation learning), panels as in \
+                  Fig. 2: mean over seeds with its 95 % bootstrap band; dashed grey: cost limit."
             .into(),
     });
     d.push(Block::Heading(2, "Quadruped free swimming".into()));
