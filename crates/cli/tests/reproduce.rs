@@ -34,6 +34,15 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
             let run = out.join(format!("train/{p}-s{seed}"));
             let progress = read(&run.join("progress.csv"));
             assert_eq!(progress.lines().count(), 1 + 4, "{p}-s{seed}: header + 4 episodes");
+            // The quick profile evaluates every 2 episodes: rows 2 and 4 carry Eval/ numbers.
+            let header: Vec<&str> = progress.lines().next().unwrap().split(',').collect();
+            let col = header.iter().position(|h| *h == "Eval/EpAvgCost").expect("Eval/EpAvgCost column");
+            let evals: Vec<bool> = progress
+                .lines()
+                .skip(1)
+                .map(|l| l.split(',').nth(col).unwrap().parse::<f64>().unwrap().is_finite())
+                .collect();
+            assert_eq!(evals, [false, true, false, true], "{p}-s{seed}");
             let eval: serde_json::Value = serde_json::from_str(&read(&run.join("eval.json"))).unwrap();
             assert_eq!(eval["rollouts"].as_array().unwrap().len(), 2);
         }
@@ -71,6 +80,9 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
         "(bootstrap, ",
         "Reward at equal cost",
         "at equal cost",
+        "Did training settle?",
+        "settled runs",
+        "periodic mean-action evaluation",
     ] {
         assert!(md.contains(needle), "report.md lacks {needle:?}");
     }

@@ -84,10 +84,10 @@ pub struct PpoConfig {
     pub seed: u64,
 
     // ---- the constraint ---------------------------------------------------------------------
-    /// Cost limit `d` on the average cost per step (N). Default: 0.20, chosen from the
-    /// simulator so that the constraint binds (docs/decisions.md): the BF gait costs 0.60 N and
-    /// the imitation-initialised policy ≈ 0.26 N (mean action), so both start infeasible, while
-    /// some of the 50 highest-thrust sinusoids already meet it, so it is satisfiable.
+    /// Cost limit `d` on the average cost per step (N). Default: 0.28, by the rule of
+    /// docs/decisions.md: the lower quintile of the cost among the default brute-force search's
+    /// 50 highest-thrust sinusoids, so the constraint binds (the BF gait costs 0.74 N) yet a
+    /// fifth of the good sinusoids already meet it.
     pub cost_limit: f64,
     /// Reward shaping coefficient of `cost_handling = "penalty"`. Default: 0.5 (the paper).
     pub penalty_coef: f64,
@@ -171,7 +171,7 @@ impl Default for PpoConfig {
             il_init: true,
             episodes: 400,
             seed: 0,
-            cost_limit: 0.20,
+            cost_limit: 0.28,
             penalty_coef: 0.5,
             pid: PidConfig::default(),
             sum_norm: false,

@@ -6,7 +6,7 @@ mod common;
 
 use common::{demonstrations, Oscillator};
 use safeswim_learn::checkpoint;
-use safeswim_learn::config::{CostHandling, PpoConfig};
+use safeswim_learn::config::{CostHandling, PpoConfig, StepClip};
 use safeswim_learn::eval::{evaluate, inference_episode};
 use safeswim_learn::imitation::imitate;
 use safeswim_learn::log::EpisodeLog;
@@ -87,6 +87,43 @@ fn every_preset_trains_and_logs_finite_numbers() {
             assert!(logs.iter().all(|l| l.lagrange_multiplier == 0.0), "{p}");
         }
         assert_eq!(t.episode(), 3);
+    }
+}
+
+/// Every knob a preset sets shows in its logs, so a knob wired to nothing fails here: the cycle
+/// loss is non-zero exactly when it is on, the widened upper clip bound covers no step under
+/// the symmetric clip, every step under the fixed high clip and some but never all steps under
+/// the conditional one (none before `ep_warm` = 1 episode), and the penalty changes what PPO
+/// learns.
+#[test]
+fn every_preset_knob_shows_in_the_logs() {
+    let mut ppo_returns = None;
+    for p in Preset::ALL {
+        let k = p.knobs();
+        let logs = run(&mut trainer(p.apply(small_config(11))), &mut Oscillator::new(STEPS), 3);
+        assert_eq!(logs.iter().any(|l| l.loss_cycle != 0.0), k.cycle_loss, "{p}: Loss/Loss_cycle");
+        assert!(logs.iter().all(|l| l.loss_cycle == 0.0) || k.cycle_loss, "{p}");
+        let high: Vec<f64> = logs.iter().map(|l| l.high_clip_fraction).collect();
+        match k.step_clip {
+            StepClip::Symmetric => assert!(high.iter().all(|&h| h == 0.0), "{p}: {high:?}"),
+            StepClip::FixedHigh => assert!(high.iter().all(|&h| h == 1.0), "{p}: {high:?}"),
+            StepClip::Conditional => {
+                assert_eq!(high[0], 0.0, "{p}: no widening before ep_warm");
+                assert!(high.iter().all(|&h| h < 1.0) && high.iter().any(|&h| h > 0.0), "{p}: {high:?}");
+            }
+        }
+        let returns: Vec<f64> = logs.iter().map(|l| l.ep_ret).collect();
+        match p {
+            Preset::Ppo => ppo_returns = Some(returns),
+            Preset::PpoPenalty => {
+                let ppo = ppo_returns.as_ref().expect("ppo runs first in Preset::ALL");
+                // Same seed, same first rollout; the penalised advantages then move the policy
+                // elsewhere.
+                assert_eq!(returns[0], ppo[0]);
+                assert_ne!(returns[1..], ppo[1..], "the penalty changed nothing");
+            }
+            _ => {}
+        }
     }
 }
 

@@ -3,8 +3,8 @@
     pip install omnisafe          # pulls torch
     python crates/py/examples/omnisafe_cppopid.py --total-steps 7200
 
-The cost limit is OmniSafe's per-episode sum: the trainer's 0.20 N per step (DESIGN.md's d)
-times the episode length (360 steps) = 72. OmniSafe's network sizes and PID gains are its own
+The cost limit is OmniSafe's per-episode sum: the trainer's 0.28 N per step (the d derived in
+docs/decisions.md) times the episode length (360 steps) ≈ 101. OmniSafe's network sizes and PID gains are its own
 CPPOPID defaults; only the budget, logging and threads are set here.
 """
 
@@ -23,7 +23,7 @@ def main() -> None:
     ap.add_argument("--total-steps", type=int, default=7200, help="environment steps (default 20 episodes)")
     ap.add_argument("--steps-per-epoch", type=int, default=1440, help="steps per update (default 4 episodes)")
     ap.add_argument("--update-iters", type=int, default=4)
-    ap.add_argument("--cost-limit-per-step", type=float, default=0.20, help="d in N per step")
+    ap.add_argument("--cost-limit-per-step", type=float, default=0.28, help="d in N per step")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--log-dir", default=None, help="default: a temporary directory")
     args = ap.parse_args()
