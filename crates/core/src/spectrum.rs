@@ -256,6 +256,10 @@ pub struct CycleDetector {
     input: Vec<f64>,
     spectrum: Vec<Complex<f64>>,
     scratch: Vec<Complex<f64>>,
+    /// Band magnitudes (for the noise floor) and the lines of the `fundamental` method; kept so
+    /// that repeated detections allocate nothing.
+    band: Vec<f64>,
+    lines: Vec<(f64, f64)>,
 }
 
 impl fmt::Debug for CycleDetector {
@@ -281,6 +285,8 @@ impl CycleDetector {
             input: Vec::new(),
             spectrum: Vec::new(),
             scratch: Vec::new(),
+            band: Vec::new(),
+            lines: Vec::new(),
         }
     }
 
@@ -378,21 +384,28 @@ impl CycleDetector {
     /// line magnitude among the lines in `lo..=hi` (see the [module docs](self)); a line is
     /// explained when it lies within `tolerance` bins of a multiple. Candidates below bin `lo`
     /// are not tried.
-    fn harmonic_order(&self, dominant: f64, lo: usize, hi: usize, tolerance: f64) -> usize {
-        let last = self.spectrum.len() - 1;
-        let mag = |j: usize| self.spectrum[j].norm();
+    fn harmonic_order(&mut self, dominant: f64, lo: usize, hi: usize, tolerance: f64) -> usize {
+        let spectrum = &self.spectrum;
+        let last = spectrum.len() - 1;
+        let mag = |j: usize| spectrum[j].norm();
         if lo > hi {
             return 1;
         }
-        let mut band: Vec<f64> = (lo..=hi).map(mag).collect();
-        band.sort_by(f64::total_cmp);
-        let floor = band[band.len() / 2];
+        let band = &mut self.band;
+        band.clear();
+        band.extend((lo..=hi).map(mag));
+        let mid = band.len() / 2;
+        let floor = *band.select_nth_unstable_by(mid, f64::total_cmp).1;
         let threshold =
             (self.cfg.min_line_fraction * mag(dominant.round() as usize)).max(self.cfg.min_line_snr * floor);
-        let lines: Vec<(f64, f64)> = (lo.max(1)..=hi.min(last - 1))
-            .filter(|&j| mag(j) > mag(j - 1) && mag(j) >= mag(j + 1) && mag(j) >= threshold)
-            .map(|j| (j as f64, mag(j)))
-            .collect();
+        let lines = &mut self.lines;
+        lines.clear();
+        lines.extend(
+            (lo.max(1)..=hi.min(last - 1))
+                .filter(|&j| mag(j) > mag(j - 1) && mag(j) >= mag(j + 1) && mag(j) >= threshold)
+                .map(|j| (j as f64, mag(j))),
+        );
+        let lines = &*lines;
         let explained = |spacing: f64| -> f64 {
             lines
                 .iter()
