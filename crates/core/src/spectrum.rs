@@ -59,22 +59,12 @@ pub const MIN_PERIOD_STEPS: usize = 2;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CycleMethod {
-    /// The fundamental of the harmonic series with the largest weighted sum (the gait's own
-    /// period even where the lift's second harmonic is the strongest line).
+    /// The dominant line's lowest sub-multiple that every significant line needs (the gait's
+    /// own period even where the lift's second harmonic is the strongest line).
     #[default]
     Fundamental,
     /// The single largest spectral line, as the paper states its detector.
     Dominant,
-}
-
-impl CycleMethod {
-    /// The name used in configs and logs.
-    pub fn name(self) -> &'static str {
-        match self {
-            CycleMethod::Fundamental => "fundamental",
-            CycleMethod::Dominant => "dominant",
-        }
-    }
 }
 
 /// Settings of the cycle search. Defaults search the paper's band for the fundamental.
@@ -351,14 +341,11 @@ impl CycleDetector {
         }
 
         let nyquist_hz = 0.5 * self.cfg.sample_rate_hz;
+        let (offset, log_peak) = self.refine(k);
+        let dominant = k as f64 + offset;
         let (frequency_hz, peak_magnitude) = match self.cfg.method {
-            CycleMethod::Dominant => {
-                let (offset, log_peak) = self.refine(k);
-                ((k as f64 + offset) * bin_hz, 2.0 * log_peak.exp() / self.window_sum)
-            }
+            CycleMethod::Dominant => (dominant * bin_hz, 2.0 * log_peak.exp() / self.window_sum),
             CycleMethod::Fundamental => {
-                let (offset, _) = self.refine(k);
-                let dominant = k as f64 + offset;
                 // The Hann main lobe's half-width is 2 bins of the unpadded transform.
                 let resolvable = (2 * m).div_ceil(n);
                 // Harmonics of a periodic signal are exact multiples; a quarter of an unpadded

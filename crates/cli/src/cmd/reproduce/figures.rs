@@ -32,31 +32,38 @@ fn smooth(x: &[f64], w: usize) -> Vec<f64> {
 /// a curve has hundreds of points).
 const CURVE_BOOTSTRAP: BootstrapConfig = BootstrapConfig { reps: 1000, confidence: 0.95, seed: 0 };
 
-/// Per episode, the mean over seeds of a progress column and its 95 % bootstrap confidence
-/// interval over seeds (seeds that ran shorter drop out). Training columns are smoothed by a
-/// moving average first; `Eval/…` columns keep only the rows with an evaluation (the others
-/// are NaN) and are not smoothed.
-fn curve(r: &Results, l: &Layout, method: &str, column: &str) -> Result<Vec<(f64, f64, f64, f64)>> {
+/// A band series' points: (episode, mean, CI low, CI high).
+type BandPoints = Vec<(f64, f64, f64, f64)>;
+
+/// For each of `columns`, per episode, the mean over seeds of that progress column and its
+/// 95 % bootstrap confidence interval over seeds (seeds that ran shorter drop out); each seed's
+/// log is read once. Training columns are smoothed by a moving average first; `Eval/…` columns
+/// keep only the rows with an evaluation (the others are NaN) and are not smoothed.
+fn curves(r: &Results, l: &Layout, method: &str, columns: &[&str]) -> Result<Vec<BandPoints>> {
     let preset: Preset = method.parse().map_err(|e| anyhow::anyhow!("{e}"))?;
-    let periodic = column.starts_with("Eval/");
-    let w = if periodic { 1 } else { (r.profile.train.episodes as usize / 40).max(1) };
-    let mut per_seed = Vec::new();
+    let mut logs = Vec::new();
     for &seed in &r.profile.train.seeds {
         let dir = RunDir::at(&l.run(preset, seed));
-        let log = ProgressLog::resume(&dir.progress(), header(), r.profile.train.episodes as usize)?;
-        per_seed.push(smooth(&log.column(column).unwrap_or_default(), w));
+        logs.push(ProgressLog::resume(&dir.progress(), header(), r.profile.train.episodes as usize)?);
     }
-    let n = per_seed.iter().map(Vec::len).max().unwrap_or(0);
-    let mut points = Vec::new();
-    for i in 0..n {
-        let v: Vec<f64> = per_seed.iter().filter_map(|s| s.get(i).copied()).filter(|x| x.is_finite()).collect();
-        if v.is_empty() {
-            continue;
+    let mut out = Vec::new();
+    for &column in columns {
+        let w = if column.starts_with("Eval/") { 1 } else { (r.profile.train.episodes as usize / 40).max(1) };
+        let per_seed: Vec<Vec<f64>> =
+            logs.iter().map(|log| smooth(&log.column(column).unwrap_or_default(), w)).collect();
+        let n = per_seed.iter().map(Vec::len).max().unwrap_or(0);
+        let mut points = Vec::new();
+        for i in 0..n {
+            let v: Vec<f64> = per_seed.iter().filter_map(|s| s.get(i).copied()).filter(|x| x.is_finite()).collect();
+            if v.is_empty() {
+                continue;
+            }
+            let ci = stats::bootstrap_ci(&[v.as_slice()], Aggregate::Mean, &CURVE_BOOTSTRAP)?;
+            points.push((i as f64, ci.point, ci.lo, ci.hi));
         }
-        let ci = stats::bootstrap_ci(&[v.as_slice()], Aggregate::Mean, &CURVE_BOOTSTRAP)?;
-        points.push((i as f64, ci.point, ci.lo, ci.hi));
+        out.push(points);
     }
-    Ok(points)
+    Ok(out)
 }
 
 fn learning_figure(r: &Results, l: &Layout, methods: &[&str], file: &str, title: &str) -> Result<()> {
@@ -64,12 +71,11 @@ fn learning_figure(r: &Results, l: &Layout, methods: &[&str], file: &str, title:
     let (mut reward, mut cost, mut eval_cost) = (Vec::new(), Vec::new(), Vec::new());
     for (i, m) in ran.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
-        let series = |column| -> Result<BandSeries> {
-            Ok(BandSeries { label: label(m).into(), color, points: curve(r, l, m, column)? })
-        };
-        reward.push(series("Metrics/EpRet")?);
-        cost.push(series("Metrics/EpAvgCost")?);
-        eval_cost.push(series("Eval/EpAvgCost")?);
+        let mut c = curves(r, l, m, &["Metrics/EpRet", "Metrics/EpAvgCost", "Eval/EpAvgCost"])?.into_iter();
+        let mut series = || BandSeries { label: label(m).into(), color, points: c.next().unwrap_or_default() };
+        reward.push(series());
+        cost.push(series());
+        eval_cost.push(series());
     }
     write_band_panels(
         &l.figures().join(file),
