@@ -61,6 +61,20 @@ pub enum AsymCondition {
     Normalized,
 }
 
+/// Which implementation computes the PPO update. Both give the same update up to
+/// floating-point reassociation (the exactness tests hold them to 1e-5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UpdateEngine {
+    /// The native engine whenever it fits the networks (every architecture `network` can
+    /// describe), else burn; the choice is logged.
+    Auto,
+    /// Hand-written forward and backward passes ([`crate::native`]); several times faster.
+    Native,
+    /// burn's autodiff ([`crate::ppo::ppo_update`]), the reference.
+    Burn,
+}
+
 /// The whole learner configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -138,6 +152,8 @@ pub struct PpoConfig {
     pub max_grad_norm: Option<f64>,
     /// Adam settings shared by all three networks.
     pub adam: AdamConfig,
+    /// Implementation of the update. Default: `auto` (the native engine).
+    pub update_engine: UpdateEngine,
 
     // ---- inputs and networks ----------------------------------------------------------------
     /// Observation normalisation mode. Default: `running`.
@@ -191,6 +207,7 @@ impl Default for PpoConfig {
             critic_lr: 1e-3,
             max_grad_norm: Some(0.5),
             adam: AdamConfig::default(),
+            update_engine: UpdateEngine::Auto,
             normalizer: NormalizerMode::Running,
             network: NetworkConfig::default(),
             cycle_detection: CycleDetectionConfig::default(),

@@ -79,6 +79,7 @@ pub mod eval;
 pub mod imitation;
 pub mod log;
 pub mod model;
+pub mod native;
 pub mod net_config;
 pub mod nets;
 pub mod normalize;

@@ -6,6 +6,7 @@
 //! why the checkpoint and the optimiser state ([`crate::optim`]) key everything by path.
 
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
+use burn::optim::GradientsParams;
 use burn::tensor::{Tensor, TensorData};
 use std::collections::BTreeMap;
 
@@ -67,6 +68,36 @@ impl ModuleVisitor for Collector {
 /// Every float parameter of `module`, by path.
 pub fn collect_params<M: Module>(module: &M) -> BTreeMap<String, NamedTensor> {
     let mut c = Collector { path: PathStack::default(), out: BTreeMap::new() };
+    module.visit(&mut c);
+    c.out
+}
+
+struct GradCollector<'a> {
+    path: PathStack,
+    grads: &'a GradientsParams,
+    out: BTreeMap<String, NamedTensor>,
+}
+
+impl ModuleVisitor for GradCollector<'_> {
+    fn enter_module(&mut self, name: &str, _: &str) {
+        self.path.push(name);
+    }
+    fn exit_module(&mut self, _: &str, _: &str) {
+        self.path.pop();
+    }
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        if let Some(g) = self.grads.get::<D>(param.id) {
+            let shape = g.dims().to_vec();
+            if let Ok(data) = g.into_data().convert::<f32>().try_to_vec::<f32>() {
+                self.out.insert(self.path.joined(), NamedTensor { shape, data });
+            }
+        }
+    }
+}
+
+/// The gradient of every parameter of `module` present in `grads`, by path.
+pub fn collect_grads<M: Module>(module: &M, grads: &GradientsParams) -> BTreeMap<String, NamedTensor> {
+    let mut c = GradCollector { path: PathStack::default(), grads, out: BTreeMap::new() };
     module.visit(&mut c);
     c.out
 }

@@ -56,6 +56,11 @@ impl Adam {
         Adam { config, step: 0, moments: BTreeMap::new() }
     }
 
+    /// The hyperparameters.
+    pub fn config(&self) -> AdamConfig {
+        self.config
+    }
+
     /// Number of updates applied.
     pub fn steps(&self) -> u64 {
         self.step

@@ -4,4 +4,4 @@ pub mod loss;
 pub mod update;
 
 pub use loss::{approx_kl, clip_fraction, cycle_surrogate, step_surrogate, upper_bounds};
-pub use update::{plan_segments, ppo_update, EpisodeBatch, Optimizers, UpdateSettings, UpdateStats};
+pub use update::{plan_segments, ppo_update, segment_gradients, EpisodeBatch, Optimizers, UpdateSettings, UpdateStats};

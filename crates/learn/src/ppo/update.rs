@@ -8,7 +8,8 @@
 //! clipped to its own global norm and stepped by its own Adam.
 
 use crate::agent::Agent;
-use crate::nets::MaskCache;
+use crate::nets::params::collect_grads;
+use crate::nets::{MaskCache, NamedTensor};
 use crate::optim::{clip_factor, global_grad_norm, Adam};
 use crate::ppo::loss::{approx_kl, clip_fraction, constant, cycle_surrogate, step_surrogate};
 use burn::optim::GradientsParams;
@@ -16,6 +17,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use safeswim_core::{ACT_DIM, OBS_DIM};
+use std::collections::BTreeMap;
 use std::ops::Range;
 
 /// The numbers of the update that do not depend on the episode.
@@ -41,6 +43,24 @@ pub struct UpdateSettings {
     pub critic_lr: f64,
     /// Global-norm gradient limit.
     pub max_grad_norm: Option<f64>,
+}
+
+impl UpdateSettings {
+    /// The settings `cfg` asks for.
+    pub fn from_config(cfg: &crate::config::PpoConfig) -> Self {
+        UpdateSettings {
+            window: cfg.network.window,
+            epochs: cfg.epochs,
+            minibatch_steps: cfg.minibatch_steps,
+            clip_eps: cfg.clip_eps,
+            cycle: cfg.cycle_loss.then_some((cfg.cycle_eps, cfg.cycle_alpha)),
+            entropy_coef: cfg.entropy_coef,
+            target_kl: cfg.target_kl,
+            actor_lr: cfg.actor_lr,
+            critic_lr: cfg.critic_lr,
+            max_grad_norm: cfg.max_grad_norm,
+        }
+    }
 }
 
 /// What one episode contributes to its update.
@@ -145,7 +165,128 @@ fn to_f64(t: Tensor<1>) -> Vec<f64> {
     t.into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default().into_iter().map(f64::from).collect()
 }
 
-/// Runs the update; returns the trained agent and its statistics.
+impl UpdateStats {
+    /// Turns the sums over minibatches into means, and sets the clip fraction from the clipped
+    /// and total step counts.
+    pub fn finish(&mut self, clipped_steps: f64, steps: f64) {
+        let m = self.minibatches.max(1) as f64;
+        for v in [
+            &mut self.loss_actor,
+            &mut self.loss_step,
+            &mut self.loss_cycle,
+            &mut self.loss_vr,
+            &mut self.loss_vc,
+            &mut self.grad_norm_actor,
+        ] {
+            *v /= m;
+        }
+        self.clip_fraction = if steps > 0.0 { clipped_steps / steps } else { 0.0 };
+    }
+}
+
+/// The loss tensors of one segment, still attached to the graph.
+struct SegmentGraph {
+    total: Tensor<1>,
+    actor: Tensor<1>,
+    step: Tensor<1>,
+    cycle: Option<Tensor<1>>,
+    vr: Tensor<1>,
+    vc: Tensor<1>,
+    log_ratio: Vec<f64>,
+}
+
+/// Forward pass and losses of the three networks on segment `seg`.
+fn segment_graph(
+    agent: &Agent,
+    obs_all: &Tensor<3>,
+    batch: &EpisodeBatch,
+    seg: &Range<usize>,
+    s: &UpdateSettings,
+    masks: &mut MaskCache,
+) -> SegmentGraph {
+    let device = obs_all.device();
+    let (start, len) = (seg.start, seg.len());
+    let ctx = start.saturating_sub(s.window - 1);
+    let x = obs_all.clone().narrow(1, ctx, seg.end - ctx);
+    let off = start - ctx;
+    let c = |v: &[f64]| constant(&v[seg.clone()], &device);
+
+    // Actor.
+    let mean = agent.policy.mean_sequence(x.clone(), masks).narrow(1, off, len).reshape([len, ACT_DIM]);
+    let actions = Tensor::<2>::from_data(
+        TensorData::new(batch.actions[start * ACT_DIM..seg.end * ACT_DIM].to_vec(), [len, ACT_DIM]),
+        &device,
+    );
+    let logp = agent.policy.log_prob(mean, actions);
+    let logp_old = c(&batch.logp_old);
+    let l_step = step_surrogate(logp.clone(), logp_old.clone(), c(&batch.advantages), s.clip_eps, c(&batch.upper));
+    let log_ratio: Vec<f64> = to_f64(logp.clone().detach() - logp_old.clone());
+    let (l_actor, l_cyc) = match s.cycle {
+        Some((eps_p, alpha)) => {
+            match cycle_surrogate(logp, logp_old, &batch.advantages[seg.clone()], batch.period, eps_p) {
+                Some(l_cyc) => (l_step.clone().mul_scalar(alpha) + l_cyc.clone().mul_scalar(1.0 - alpha), Some(l_cyc)),
+                None => (l_step.clone(), None),
+            }
+        }
+        None => (l_step.clone(), None),
+    };
+    let l_actor =
+        if s.entropy_coef != 0.0 { l_actor - agent.policy.entropy().mul_scalar(s.entropy_coef) } else { l_actor };
+
+    // Critics.
+    let vr = agent.reward_critic.value_sequence(x.clone(), masks).narrow(1, off, len).reshape([len]);
+    let vc = agent.cost_critic.value_sequence(x, masks).narrow(1, off, len).reshape([len]);
+    let l_vr = (vr - c(&batch.returns_r)).powi_scalar(2).mean();
+    let l_vc = (vc - c(&batch.returns_c)).powi_scalar(2).mean();
+    SegmentGraph {
+        total: l_actor.clone() + l_vr.clone() + l_vc.clone(),
+        actor: l_actor,
+        step: l_step,
+        cycle: l_cyc,
+        vr: l_vr,
+        vc: l_vc,
+        log_ratio,
+    }
+}
+
+fn episode_observations(batch: &EpisodeBatch, device: &Device) -> Tensor<3> {
+    Tensor::<3>::from_data(TensorData::new(batch.observations.clone(), [1, batch.len() + 1, OBS_DIM]), device)
+}
+
+/// Losses and burn-autodiff gradients of one segment at `agent`'s weights, without a step: the
+/// reference the native engine's exactness tests compare with. Gradients are by tensor name
+/// (module path), for the policy, the reward critic and the cost critic.
+pub fn segment_gradients(
+    agent: &Agent,
+    batch: &EpisodeBatch,
+    seg: Range<usize>,
+    s: &UpdateSettings,
+    masks: &mut MaskCache,
+) -> (crate::native::SegmentLosses, [BTreeMap<String, NamedTensor>; 3]) {
+    let device: Device = masks.device().clone();
+    let g = segment_graph(agent, &episode_observations(batch, &device), batch, &seg, s, masks);
+    let losses = crate::native::SegmentLosses {
+        actor: scalar(g.actor),
+        step: scalar(g.step),
+        cycle: g.cycle.map(scalar),
+        vr: scalar(g.vr),
+        vc: scalar(g.vc),
+    };
+    let mut grads = g.total.backward();
+    let g_pi = GradientsParams::from_module(&mut grads, &agent.policy);
+    let g_vr = GradientsParams::from_module(&mut grads, &agent.reward_critic);
+    let g_vc = GradientsParams::from_module(&mut grads, &agent.cost_critic);
+    (
+        losses,
+        [
+            collect_grads(&agent.policy, &g_pi),
+            collect_grads(&agent.reward_critic, &g_vr),
+            collect_grads(&agent.cost_critic, &g_vc),
+        ],
+    )
+}
+
+/// Runs the update with burn's autodiff; returns the trained agent and its statistics.
 ///
 /// `agent` lives on the training (autodiff) device; `rng` orders the minibatches.
 pub fn ppo_update(
@@ -162,7 +303,7 @@ pub fn ppo_update(
     if t_len == 0 {
         return (agent, stats);
     }
-    let obs_all = Tensor::<3>::from_data(TensorData::new(batch.observations.clone(), [1, t_len + 1, OBS_DIM]), &device);
+    let obs_all = episode_observations(batch, &device);
     let mut segments = plan_segments(t_len, batch.period, s.minibatch_steps);
     let mut n_clip = 0.0;
     let mut n_steps = 0.0;
@@ -170,53 +311,13 @@ pub fn ppo_update(
         segments.shuffle(rng);
         let mut kl_sum = 0.0;
         for seg in &segments {
-            let (start, len) = (seg.start, seg.len());
-            let ctx = start.saturating_sub(s.window - 1);
-            let x = obs_all.clone().narrow(1, ctx, seg.end - ctx);
-            let off = start - ctx;
-            let c = |v: &[f64]| constant(&v[seg.clone()], &device);
+            let g = segment_graph(&agent, &obs_all, batch, seg, s, masks);
+            let ratio: Vec<f64> = g.log_ratio.iter().map(|l| l.exp()).collect();
+            n_clip += clip_fraction(&ratio, s.clip_eps, &batch.upper[seg.clone()]) * seg.len() as f64;
+            n_steps += seg.len() as f64;
+            kl_sum += approx_kl(&g.log_ratio);
 
-            // Actor.
-            let mean = agent.policy.mean_sequence(x.clone(), masks).narrow(1, off, len).reshape([len, ACT_DIM]);
-            let actions = Tensor::<2>::from_data(
-                TensorData::new(batch.actions[start * ACT_DIM..seg.end * ACT_DIM].to_vec(), [len, ACT_DIM]),
-                &device,
-            );
-            let logp = agent.policy.log_prob(mean, actions);
-            let logp_old = c(&batch.logp_old);
-            let adv = c(&batch.advantages);
-            let upper = c(&batch.upper);
-            let l_step = step_surrogate(logp.clone(), logp_old.clone(), adv, s.clip_eps, upper);
-            let log_ratio: Vec<f64> = to_f64(logp.clone().detach() - logp_old.clone());
-            let ratio: Vec<f64> = log_ratio.iter().map(|l| l.exp()).collect();
-            n_clip += clip_fraction(&ratio, s.clip_eps, &batch.upper[seg.clone()]) * len as f64;
-            n_steps += len as f64;
-            kl_sum += approx_kl(&log_ratio);
-            let (l_actor, l_cyc) = match s.cycle {
-                Some((eps_p, alpha)) => {
-                    match cycle_surrogate(logp, logp_old, &batch.advantages[seg.clone()], batch.period, eps_p) {
-                        Some(l_cyc) => {
-                            (l_step.clone().mul_scalar(alpha) + l_cyc.clone().mul_scalar(1.0 - alpha), Some(l_cyc))
-                        }
-                        None => (l_step.clone(), None),
-                    }
-                }
-                None => (l_step.clone(), None),
-            };
-            let l_actor = if s.entropy_coef != 0.0 {
-                l_actor - agent.policy.entropy().mul_scalar(s.entropy_coef)
-            } else {
-                l_actor
-            };
-
-            // Critics.
-            let vr = agent.reward_critic.value_sequence(x.clone(), masks).narrow(1, off, len).reshape([len]);
-            let vc = agent.cost_critic.value_sequence(x, masks).narrow(1, off, len).reshape([len]);
-            let l_vr = (vr - c(&batch.returns_r)).powi_scalar(2).mean();
-            let l_vc = (vc - c(&batch.returns_c)).powi_scalar(2).mean();
-
-            let total = l_actor.clone() + l_vr.clone() + l_vc.clone();
-            let mut grads = total.backward();
+            let mut grads = g.total.backward();
             let g_pi = GradientsParams::from_module(&mut grads, &agent.policy);
             let g_vr = GradientsParams::from_module(&mut grads, &agent.reward_critic);
             let g_vc = GradientsParams::from_module(&mut grads, &agent.cost_critic);
@@ -224,27 +325,18 @@ pub fn ppo_update(
             let norm_vr = global_grad_norm(&agent.reward_critic, &g_vr);
             let norm_vc = global_grad_norm(&agent.cost_critic, &g_vc);
             let Agent { policy, reward_critic, cost_critic } = agent;
+            let clip = |n| clip_factor(n, s.max_grad_norm);
             agent = Agent {
-                policy: opt.policy.step(policy, g_pi, clip_factor(norm_pi, s.max_grad_norm), s.actor_lr),
-                reward_critic: opt.reward_critic.step(
-                    reward_critic,
-                    g_vr,
-                    clip_factor(norm_vr, s.max_grad_norm),
-                    s.critic_lr,
-                ),
-                cost_critic: opt.cost_critic.step(
-                    cost_critic,
-                    g_vc,
-                    clip_factor(norm_vc, s.max_grad_norm),
-                    s.critic_lr,
-                ),
+                policy: opt.policy.step(policy, g_pi, clip(norm_pi), s.actor_lr),
+                reward_critic: opt.reward_critic.step(reward_critic, g_vr, clip(norm_vr), s.critic_lr),
+                cost_critic: opt.cost_critic.step(cost_critic, g_vc, clip(norm_vc), s.critic_lr),
             };
 
-            stats.loss_actor += scalar(l_actor.detach());
-            stats.loss_step += scalar(l_step.detach());
-            stats.loss_cycle += l_cyc.map(|l| scalar(l.detach())).unwrap_or(0.0);
-            stats.loss_vr += scalar(l_vr.detach());
-            stats.loss_vc += scalar(l_vc.detach());
+            stats.loss_actor += scalar(g.actor.detach());
+            stats.loss_step += scalar(g.step.detach());
+            stats.loss_cycle += g.cycle.map(|l| scalar(l.detach())).unwrap_or(0.0);
+            stats.loss_vr += scalar(g.vr.detach());
+            stats.loss_vc += scalar(g.vc.detach());
             stats.grad_norm_actor += norm_pi;
             stats.minibatches += 1;
         }
@@ -254,18 +346,7 @@ pub fn ppo_update(
             break;
         }
     }
-    let m = stats.minibatches.max(1) as f64;
-    for v in [
-        &mut stats.loss_actor,
-        &mut stats.loss_step,
-        &mut stats.loss_cycle,
-        &mut stats.loss_vr,
-        &mut stats.loss_vc,
-        &mut stats.grad_norm_actor,
-    ] {
-        *v /= m;
-    }
-    stats.clip_fraction = if n_steps > 0.0 { n_clip / n_steps } else { 0.0 };
+    stats.finish(n_clip, n_steps);
     (agent, stats)
 }
 

@@ -94,7 +94,7 @@ impl Trainer {
         if state.pid.config != state.config.pid {
             return Err(bad("PID state disagrees with the stored config".into()));
         }
-        Ok(Self::assemble(
+        Self::assemble(
             state.config,
             model.agent,
             opt,
@@ -104,6 +104,6 @@ impl Trainer {
             rng_sample,
             rng_shuffle,
             state.episode,
-        ))
+        )
     }
 }

@@ -22,11 +22,12 @@
 //! CPU, and every random draw comes from a saved stream.
 
 use crate::agent::{derive_seed, inference_device, training_device, Agent};
-use crate::config::{AsymCondition, CostHandling, PpoConfig};
+use crate::config::{AsymCondition, CostHandling, PpoConfig, UpdateEngine};
 use crate::error::{LearnError, Result};
 use crate::eval::inference_episode;
 use crate::log::EpisodeLog;
 use crate::model::{ActionFrame, ModelSnapshot};
+use crate::native::NativeEngine;
 use crate::nets::MaskCache;
 use crate::normalize::ObsNormalizer;
 use crate::optim::Adam;
@@ -86,6 +87,8 @@ pub struct Trainer {
     pub(super) masks_infer: MaskCache,
     pub(super) cost_model: CostModel,
     pub(super) buffer: RolloutBuffer,
+    /// The hand-written update engine, when the config selects it and it fits the networks.
+    pub(super) native: Option<NativeEngine>,
 }
 
 impl Trainer {
@@ -132,7 +135,7 @@ impl Trainer {
             reward_critic: Adam::new(cfg.adam),
             cost_critic: Adam::new(cfg.adam),
         };
-        Ok(Self::assemble(
+        Self::assemble(
             cfg.clone(),
             agent,
             opt,
@@ -142,7 +145,7 @@ impl Trainer {
             rng_sample,
             rng_shuffle,
             0,
-        ))
+        )
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -156,10 +159,12 @@ impl Trainer {
         rng_sample: ChaCha8Rng,
         rng_shuffle: ChaCha8Rng,
         episode: u64,
-    ) -> Self {
+    ) -> Result<Self> {
         let bands = cfg.network.bands();
         let cost_model = CostModel::new(cfg.cycle_detection, cfg.fallback_period_steps);
-        Trainer {
+        let native = select_engine(&cfg, &agent)?;
+        Ok(Trainer {
+            native,
             masks_train: MaskCache::new(bands.clone(), &training_device()),
             masks_infer: MaskCache::new(bands, &inference_device()),
             cost_model,
@@ -173,6 +178,23 @@ impl Trainer {
             rng_sample,
             rng_shuffle,
             episode,
+        })
+    }
+
+    /// Threads one update may use (the native engine runs the policy and the two critics
+    /// side by side; 1 by default). Results do not depend on it.
+    pub fn set_update_threads(&mut self, threads: usize) {
+        if let Some(e) = self.native.as_mut() {
+            e.set_threads(threads);
+        }
+    }
+
+    /// Which engine computes the updates: `"native"` or `"burn"`.
+    pub fn update_engine(&self) -> &'static str {
+        if self.native.is_some() {
+            "native"
+        } else {
+            "burn"
         }
     }
 
@@ -324,22 +346,16 @@ impl Trainer {
             returns_c: adv.returns_c,
             period: cost.period_steps,
         };
-        let settings = UpdateSettings {
-            window: c.network.window,
-            epochs: c.epochs,
-            minibatch_steps: c.minibatch_steps,
-            clip_eps: c.clip_eps,
-            cycle: c.cycle_loss.then_some((c.cycle_eps, c.cycle_alpha)),
-            entropy_coef: c.entropy_coef,
-            target_kl: c.target_kl,
-            actor_lr: c.actor_lr,
-            critic_lr: c.critic_lr,
-            max_grad_norm: c.max_grad_norm,
-        };
+        let settings = UpdateSettings::from_config(c);
         // A module clone shares its tensors: this costs nothing.
         let agent = self.agent.clone();
-        let (agent, stats) =
-            ppo_update(agent, &mut self.opt, &batch, &settings, &mut self.masks_train, &mut self.rng_shuffle);
+        let (agent, stats) = match self.native.as_mut() {
+            Some(engine) => match engine.update(agent, &mut self.opt, &batch, &settings, &mut self.rng_shuffle) {
+                Ok(done) => done,
+                Err((_, reason)) => return Err(LearnError::InvalidConfig { field: "update_engine", reason }),
+            },
+            None => ppo_update(agent, &mut self.opt, &batch, &settings, &mut self.masks_train, &mut self.rng_shuffle),
+        };
         self.agent = agent;
         if !(stats.loss_actor.is_finite() && stats.loss_vr.is_finite() && stats.loss_vc.is_finite()) {
             return Err(LearnError::NonFinite { what: "loss", episode: k });
@@ -433,5 +449,29 @@ impl Trainer {
             on_episode(&log);
         }
         Ok(())
+    }
+}
+
+/// The native engine when `cfg.update_engine` allows it and it fits `agent`'s networks; the
+/// choice and, for a fallback, its reason are logged. Asking for `native` where it does not
+/// fit is an error.
+fn select_engine(cfg: &PpoConfig, agent: &Agent) -> Result<Option<NativeEngine>> {
+    if cfg.update_engine == UpdateEngine::Burn {
+        tracing::info!("PPO update engine: burn autodiff (update_engine = \"burn\")");
+        return Ok(None);
+    }
+    let engine = NativeEngine::new(&cfg.network, 1);
+    match engine.check(agent) {
+        Ok(()) => {
+            tracing::info!("PPO update engine: native (hand-written forward and backward passes)");
+            Ok(Some(engine))
+        }
+        Err(reason) if cfg.update_engine == UpdateEngine::Native => {
+            Err(LearnError::InvalidConfig { field: "update_engine", reason: format!("native does not fit: {reason}") })
+        }
+        Err(reason) => {
+            tracing::warn!("PPO update engine: burn autodiff, the native engine does not fit the networks: {reason}");
+            Ok(None)
+        }
     }
 }

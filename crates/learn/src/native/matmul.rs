@@ -1,0 +1,223 @@
+//! Row-major matrix products on the `gemm` crate (the kernel burn's CPU backend uses too), and
+//! the few fused row operations the hand-written passes need.
+//!
+//! Every matrix here is a dense row-major `f32` slice. `gemm` takes explicit row and column
+//! strides, so a transposed operand costs nothing: it is read with swapped strides.
+
+/// `c ← [c +] op(a) · op(b)`, with `op(a)` of shape `m × k` and `op(b)` of shape `k × n`.
+///
+/// `ta`/`tb` say that `a`/`b` are stored transposed (`a` as `k × m`, `b` as `n × k`);
+/// `accumulate` adds to `c` instead of overwriting it. Runs on the calling thread only.
+///
+/// # Panics
+/// If a slice is shorter than its shape.
+#[allow(clippy::too_many_arguments)]
+pub fn matmul(c: &mut [f32], a: &[f32], b: &[f32], m: usize, k: usize, n: usize, ta: bool, tb: bool, accumulate: bool) {
+    assert!(c.len() >= m * n && a.len() >= m * k && b.len() >= k * n, "matmul: operand shorter than its shape");
+    if m == 0 || n == 0 {
+        return;
+    }
+    if k == 0 {
+        if !accumulate {
+            c[..m * n].fill(0.0);
+        }
+        return;
+    }
+    // Strides of element (row, col) of op(a) and op(b).
+    let (a_rs, a_cs) = if ta { (1, m as isize) } else { (k as isize, 1) };
+    let (b_rs, b_cs) = if tb { (1, k as isize) } else { (n as isize, 1) };
+    // SAFETY: the asserts above keep every index of the three strided views inside its slice,
+    // `c` is borrowed mutably and so aliases neither operand.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            c.as_mut_ptr(),
+            1,
+            n as isize,
+            accumulate,
+            a.as_ptr(),
+            a_cs,
+            a_rs,
+            b.as_ptr(),
+            b_cs,
+            b_rs,
+            1.0f32,
+            1.0f32,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
+/// `y ← x · w + b` for `rows` rows: `x` is `rows × i`, `w` is `i × o` (burn's `Linear` layout),
+/// `b` has `o` entries.
+pub fn linear(y: &mut [f32], x: &[f32], w: &[f32], b: &[f32], rows: usize, i: usize, o: usize) {
+    for row in y[..rows * o].chunks_exact_mut(o) {
+        row.copy_from_slice(&b[..o]);
+    }
+    matmul(y, x, w, rows, i, o, false, false, true);
+}
+
+/// Gradients of [`linear`]: `dw += xᵀ·dy`, `db += Σ_rows dy`, and, when `dx` is given,
+/// `dx ← dy · wᵀ` (or `+=` with `accumulate_dx`).
+#[allow(clippy::too_many_arguments)]
+pub fn linear_backward(
+    dy: &[f32],
+    x: &[f32],
+    w: &[f32],
+    dw: &mut [f32],
+    db: &mut [f32],
+    dx: Option<(&mut [f32], bool)>,
+    rows: usize,
+    i: usize,
+    o: usize,
+) {
+    matmul(dw, x, dy, i, rows, o, true, false, true);
+    for row in dy[..rows * o].chunks_exact(o) {
+        for (g, &d) in db.iter_mut().zip(row) {
+            *g += d;
+        }
+    }
+    if let Some((dx, acc)) = dx {
+        matmul(dx, dy, w, rows, o, i, false, true, acc);
+    }
+}
+
+/// burn's `LayerNorm` epsilon.
+pub const LN_EPS: f32 = 1e-5;
+
+/// Layer normalisation of each `d`-wide row: `y = (x − μ)/sqrt(σ² + ε)·γ + β` with the biased
+/// variance. Keeps `xhat` and `1/sqrt(σ² + ε)` for the backward pass.
+pub fn layer_norm(y: &mut [f32], xhat: &mut [f32], rstd: &mut [f32], x: &[f32], gamma: &[f32], beta: &[f32], d: usize) {
+    let rows = rstd.len();
+    for r in 0..rows {
+        let xr = &x[r * d..(r + 1) * d];
+        let mean = xr.iter().sum::<f32>() / d as f32;
+        let var = xr.iter().map(|&v| (v - mean) * (v - mean)).sum::<f32>() / d as f32;
+        let rs = 1.0 / (var + LN_EPS).sqrt();
+        rstd[r] = rs;
+        let (hr, yr) = (&mut xhat[r * d..(r + 1) * d], &mut y[r * d..(r + 1) * d]);
+        for e in 0..d {
+            let h = (xr[e] - mean) * rs;
+            hr[e] = h;
+            yr[e] = h * gamma[e] + beta[e];
+        }
+    }
+}
+
+/// Gradient of [`layer_norm`]: `dgamma += Σ dy·x̂`, `dbeta += Σ dy`, and
+/// `dx (+)= rstd·(g − mean(g) − x̂·mean(g·x̂))` with `g = dy·γ`.
+#[allow(clippy::too_many_arguments)]
+pub fn layer_norm_backward(
+    dx: &mut [f32],
+    accumulate: bool,
+    dy: &[f32],
+    xhat: &[f32],
+    rstd: &[f32],
+    gamma: &[f32],
+    dgamma: &mut [f32],
+    dbeta: &mut [f32],
+    d: usize,
+) {
+    for (r, &rs) in rstd.iter().enumerate() {
+        let (dyr, hr) = (&dy[r * d..(r + 1) * d], &xhat[r * d..(r + 1) * d]);
+        let mut mean_g = 0.0f32;
+        let mut mean_gh = 0.0f32;
+        for e in 0..d {
+            let g = dyr[e] * gamma[e];
+            mean_g += g;
+            mean_gh += g * hr[e];
+            dgamma[e] += dyr[e] * hr[e];
+            dbeta[e] += dyr[e];
+        }
+        mean_g /= d as f32;
+        mean_gh /= d as f32;
+        let dxr = &mut dx[r * d..(r + 1) * d];
+        for e in 0..d {
+            let v = rs * (dyr[e] * gamma[e] - mean_g - hr[e] * mean_gh);
+            if accumulate {
+                dxr[e] += v;
+            } else {
+                dxr[e] = v;
+            }
+        }
+    }
+}
+
+const FRAC_1_SQRT_2: f32 = std::f32::consts::FRAC_1_SQRT_2;
+/// `1/sqrt(2π)`.
+const INV_SQRT_2PI: f32 = 0.398_942_3;
+
+/// Exact (erf) GELU, as burn's: `x/2 · (1 + erf(x/√2))`.
+pub fn gelu(x: f32) -> f32 {
+    0.5 * x * (1.0 + libm::erff(x * FRAC_1_SQRT_2))
+}
+
+/// `d gelu(x)/dx = Φ(x) + x·φ(x)`.
+pub fn gelu_grad(x: f32) -> f32 {
+    let cdf = 0.5 * (1.0 + libm::erff(x * FRAC_1_SQRT_2));
+    cdf + x * INV_SQRT_2PI * (-0.5 * x * x).exp()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn naive(a: &[f32], b: &[f32], m: usize, k: usize, n: usize) -> Vec<f32> {
+        let mut c = vec![0.0; m * n];
+        for i in 0..m {
+            for j in 0..n {
+                c[i * n + j] = (0..k).map(|p| a[i * k + p] * b[p * n + j]).sum();
+            }
+        }
+        c
+    }
+
+    fn transpose(a: &[f32], rows: usize, cols: usize) -> Vec<f32> {
+        let mut t = vec![0.0; a.len()];
+        for r in 0..rows {
+            for c in 0..cols {
+                t[c * rows + r] = a[r * cols + c];
+            }
+        }
+        t
+    }
+
+    #[test]
+    fn matmul_matches_the_triple_loop_for_every_transpose() {
+        let (m, k, n) = (7, 5, 3);
+        let a: Vec<f32> = (0..m * k).map(|i| (i as f32 * 0.37).sin()).collect();
+        let b: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.91).cos()).collect();
+        let want = naive(&a, &b, m, k, n);
+        let at = transpose(&a, m, k);
+        let bt = transpose(&b, k, n);
+        for (ta, tb) in [(false, false), (true, false), (false, true), (true, true)] {
+            let mut c = vec![1.0; m * n];
+            let (aa, bb) = (if ta { &at } else { &a }, if tb { &bt } else { &b });
+            matmul(&mut c, aa, bb, m, k, n, ta, tb, false);
+            for (x, y) in c.iter().zip(&want) {
+                assert!((x - y).abs() < 1e-5, "ta {ta} tb {tb}: {x} vs {y}");
+            }
+            matmul(&mut c, aa, bb, m, k, n, ta, tb, true);
+            for (x, y) in c.iter().zip(&want) {
+                assert!((x - 2.0 * y).abs() < 2e-5);
+            }
+        }
+    }
+
+    #[test]
+    fn gelu_gradient_is_the_derivative() {
+        for i in -40..40 {
+            let x = i as f32 * 0.1;
+            let h = 1e-2f32;
+            let fd = (gelu(x + h) - gelu(x - h)) / (2.0 * h);
+            assert!((fd - gelu_grad(x)).abs() < 2e-3, "x {x}: {fd} vs {}", gelu_grad(x));
+        }
+        assert_eq!(gelu(0.0), 0.0);
+        assert!((gelu(3.0) - 3.0 * 0.998_650_1).abs() < 1e-5);
+    }
+}

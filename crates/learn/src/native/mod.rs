@@ -1,0 +1,16 @@
+//! The PPO update without an autodiff engine: hand-written forward and backward passes of the
+//! policy and critics ([`network`]), the losses differentiated by hand ([`loss`]), and the
+//! update loop on flat parameter vectors ([`update`]), on the `gemm` kernels ([`matmul`]).
+//!
+//! burn's autodiff path ([`crate::ppo::ppo_update`]) stays the reference: the exactness tests
+//! compare this engine's losses and gradients with it on the same weights and batch, and
+//! `update_engine = "burn"` selects it. Why a hand-written pass at all, and what it costs to
+//! keep, is in `docs/decisions.md` ("The native update engine").
+
+pub mod loss;
+pub mod matmul;
+pub mod network;
+pub mod update;
+
+pub use loss::SegmentLosses;
+pub use update::NativeEngine;

@@ -1,0 +1,369 @@
+//! The PPO update of [`crate::ppo::ppo_update`] on the hand-written passes: same segments, same
+//! shuffles, same losses, same clipping and Adam, with the three networks as flat vectors.
+
+use crate::agent::{inference_device, Agent};
+use crate::native::loss::{actor_loss, value_loss, ActorTargets, SegmentLosses};
+use crate::native::network::{Layout, NativeNet, NetDims, RopeTable, Tape};
+use crate::net_config::NetworkConfig;
+use crate::nets::params::collect_params;
+use crate::nets::SequenceEncoder;
+use crate::optim::{clip_factor, Adam, AdamConfig};
+use crate::ppo::loss::{approx_kl, clip_fraction};
+use crate::ppo::{plan_segments, EpisodeBatch, Optimizers, UpdateSettings, UpdateStats};
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use safeswim_core::{ACT_DIM, OBS_DIM};
+use std::collections::BTreeMap;
+use std::ops::Range;
+
+/// Adam's moments of one network as flat vectors in its layout.
+#[derive(Debug, Clone)]
+struct FlatAdam {
+    m: Vec<f32>,
+    v: Vec<f32>,
+    step: u64,
+    config: AdamConfig,
+}
+
+impl FlatAdam {
+    fn from_adam(adam: &Adam, layout: &Layout) -> Self {
+        let (step, named) = adam.to_named();
+        let mut m = vec![0.0; layout.len()];
+        let mut v = vec![0.0; layout.len()];
+        for (name, at, shape) in layout.tensors() {
+            let n: usize = shape.iter().product();
+            // A parameter without moments yet starts from zero, as burn's first step does.
+            if let (Some(mm), Some(vv)) = (named.get(&format!("m.{name}")), named.get(&format!("v.{name}"))) {
+                if mm.data.len() == n && vv.data.len() == n {
+                    m[at..at + n].copy_from_slice(&mm.data);
+                    v[at..at + n].copy_from_slice(&vv.data);
+                }
+            }
+        }
+        FlatAdam { m, v, step, config: adam.config() }
+    }
+
+    fn to_adam(&self, layout: &Layout) -> Result<Adam, String> {
+        let mut named = BTreeMap::new();
+        for (kind, data) in [("m", &self.m), ("v", &self.v)] {
+            for (name, t) in layout.unflatten(data) {
+                let n = t.data.len();
+                named.insert(format!("{kind}.{name}"), crate::nets::NamedTensor { shape: vec![n], data: t.data });
+            }
+        }
+        Adam::from_named(self.config, self.step, &named, &inference_device())
+    }
+
+    /// One Adam step of `params` with `grad · scale`, in burn's `f32` arithmetic and order.
+    fn step(&mut self, params: &mut [f32], grad: &[f32], scale: f64, lr: f64) {
+        self.step += 1;
+        let c = self.config;
+        let t = self.step as i32;
+        let (b1, b2) = (c.beta1 as f32, c.beta2 as f32);
+        let (ob1, ob2) = ((1.0 - c.beta1) as f32, (1.0 - c.beta2) as f32);
+        let bc1 = (1.0 - c.beta1.powi(t)) as f32;
+        let bc2 = (1.0 - c.beta2.powi(t)) as f32;
+        let (eps, lr, scale) = (c.eps as f32, lr as f32, scale as f32);
+        for i in 0..params.len() {
+            let g = grad[i] * scale;
+            let m = self.m[i] * b1 + g * ob1;
+            let v = self.v[i] * b2 + g * g * ob2;
+            self.m[i] = m;
+            self.v[i] = v;
+            let denom = (v / bc2).sqrt() + eps;
+            params[i] -= m / bc1 / denom * lr;
+        }
+    }
+}
+
+/// One network with everything its part of a segment needs.
+#[derive(Debug, Clone)]
+struct Worker {
+    net: NativeNet,
+    tape: Tape,
+    grad: Vec<f32>,
+    d_out: Vec<f32>,
+    adam: FlatAdam,
+}
+
+/// What a worker reports for a segment.
+#[derive(Debug, Clone, Default)]
+struct WorkerReport {
+    loss: f64,
+    step: f64,
+    cycle: Option<f64>,
+    log_ratio: Vec<f64>,
+    grad_norm: f64,
+}
+
+/// The hand-written update engine: layouts of the three networks, their activation tapes and
+/// gradient buffers, reused from update to update.
+#[derive(Debug, Clone)]
+pub struct NativeEngine {
+    policy_layout: Layout,
+    critic_layout: Layout,
+    head_dim: usize,
+    threads: usize,
+    workers: Option<[Worker; 3]>,
+}
+
+/// Which of the three networks a segment pass computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Role {
+    Policy,
+    RewardCritic,
+    CostCritic,
+}
+
+impl NativeEngine {
+    /// An engine for networks of `cfg`'s architecture, running the three networks' passes on
+    /// up to `threads` threads (results do not depend on it).
+    pub fn new(cfg: &NetworkConfig, threads: usize) -> Self {
+        let dims = |d_output, log_std| NetDims {
+            d_input: OBS_DIM,
+            d_model: cfg.d_model,
+            n_heads: cfg.n_heads,
+            d_ff: cfg.d_ff,
+            head_hidden: cfg.head_hidden,
+            d_output,
+            log_std,
+        };
+        let bands = cfg.bands();
+        NativeEngine {
+            policy_layout: Layout::new(dims(ACT_DIM, true), &bands),
+            critic_layout: Layout::new(dims(1, false), &bands),
+            head_dim: cfg.d_model / cfg.n_heads,
+            threads: threads.max(1),
+            workers: None,
+        }
+    }
+
+    /// Threads for one update (1–3 are used).
+    pub fn set_threads(&mut self, threads: usize) {
+        self.threads = threads.max(1);
+    }
+
+    /// Whether `agent`'s networks have exactly the tensors of this engine's layouts; the error
+    /// says which tensor does not fit.
+    pub fn check(&self, agent: &Agent) -> Result<(), String> {
+        self.policy_layout.flatten(&collect_params(&agent.policy))?;
+        self.critic_layout.flatten(&collect_params(&agent.reward_critic))?;
+        self.critic_layout.flatten(&collect_params(&agent.cost_critic))?;
+        Ok(())
+    }
+
+    fn net(
+        &self,
+        layout: &Layout,
+        named: &BTreeMap<String, crate::nets::NamedTensor>,
+        enc: &SequenceEncoder,
+    ) -> Result<NativeNet, String> {
+        let params = layout.flatten(named)?;
+        let freq = enc
+            .rope
+            .freq_complex
+            .to_data()
+            .convert::<f32>()
+            .try_to_vec::<f32>()
+            .map_err(|e| format!("rope table: {e:?}"))?;
+        Ok(NativeNet { layout: layout.clone(), params, rope: RopeTable::from_burn(&freq, self.head_dim) })
+    }
+
+    /// Loads the agent's weights and the optimisers' moments into the workers.
+    fn load(&mut self, agent: &Agent, opt: &Optimizers) -> Result<(), String> {
+        let mut old = self.workers.take();
+        let mut make = |i: usize, layout: &Layout, net: NativeNet, adam: &Adam| -> Worker {
+            let (tape, d_out) = match old.as_mut() {
+                Some(w) => (std::mem::take(&mut w[i].tape), std::mem::take(&mut w[i].d_out)),
+                None => (Tape::default(), Vec::new()),
+            };
+            Worker { grad: vec![0.0; layout.len()], adam: FlatAdam::from_adam(adam, layout), net, tape, d_out }
+        };
+        let p = self.net(&self.policy_layout, &collect_params(&agent.policy), &agent.policy.encoder)?;
+        let r = self.net(&self.critic_layout, &collect_params(&agent.reward_critic), &agent.reward_critic.encoder)?;
+        let c = self.net(&self.critic_layout, &collect_params(&agent.cost_critic), &agent.cost_critic.encoder)?;
+        let (pl, cl) = (self.policy_layout.clone(), self.critic_layout.clone());
+        self.workers = Some([
+            make(0, &pl, p, &opt.policy),
+            make(1, &cl, r, &opt.reward_critic),
+            make(2, &cl, c, &opt.cost_critic),
+        ]);
+        Ok(())
+    }
+
+    /// Writes the workers' weights and moments back into `agent` and `opt`.
+    fn store(&self, agent: Agent, opt: &mut Optimizers) -> Result<Agent, String> {
+        let w = self.workers.as_ref().ok_or("native engine holds no networks")?;
+        let Agent { policy, reward_critic, cost_critic } = agent;
+        let agent = Agent {
+            policy: crate::nets::load_params(policy, &w[0].net.layout.unflatten(&w[0].net.params))?,
+            reward_critic: crate::nets::load_params(reward_critic, &w[1].net.layout.unflatten(&w[1].net.params))?,
+            cost_critic: crate::nets::load_params(cost_critic, &w[2].net.layout.unflatten(&w[2].net.params))?,
+        };
+        opt.policy = w[0].adam.to_adam(&w[0].net.layout)?;
+        opt.reward_critic = w[1].adam.to_adam(&w[1].net.layout)?;
+        opt.cost_critic = w[2].adam.to_adam(&w[2].net.layout)?;
+        Ok(agent)
+    }
+
+    /// The update of [`crate::ppo::ppo_update`], computed by the hand-written passes. The
+    /// error (a weight layout that does not fit) leaves `agent` and `opt` as they were.
+    pub fn update(
+        &mut self,
+        agent: Agent,
+        opt: &mut Optimizers,
+        batch: &EpisodeBatch,
+        s: &UpdateSettings,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<(Agent, UpdateStats), (Agent, String)> {
+        let mut stats = UpdateStats::default();
+        if batch.is_empty() {
+            return Ok((agent, stats));
+        }
+        if let Err(e) = self.load(&agent, opt) {
+            return Err((agent, e));
+        }
+        let mut segments = plan_segments(batch.len(), batch.period, s.minibatch_steps);
+        let (mut n_clip, mut n_steps) = (0.0, 0.0);
+        for _ in 0..s.epochs {
+            segments.shuffle(rng);
+            let mut kl_sum = 0.0;
+            for seg in &segments {
+                let (losses, log_ratio, norm_pi) = self.train_segment(batch, seg.clone(), s, true);
+                let ratio: Vec<f64> = log_ratio.iter().map(|l| l.exp()).collect();
+                n_clip += clip_fraction(&ratio, s.clip_eps, &batch.upper[seg.clone()]) * seg.len() as f64;
+                n_steps += seg.len() as f64;
+                kl_sum += approx_kl(&log_ratio);
+                stats.loss_actor += losses.actor;
+                stats.loss_step += losses.step;
+                stats.loss_cycle += losses.cycle.unwrap_or(0.0);
+                stats.loss_vr += losses.vr;
+                stats.loss_vc += losses.vc;
+                stats.grad_norm_actor += norm_pi;
+                stats.minibatches += 1;
+            }
+            stats.epochs += 1;
+            stats.approx_kl = kl_sum / segments.len() as f64;
+            if s.target_kl.is_some_and(|k| stats.approx_kl > k) {
+                break;
+            }
+        }
+        stats.finish(n_clip, n_steps);
+        match self.store(agent.clone(), opt) {
+            Ok(a) => Ok((a, stats)),
+            Err(e) => Err((agent, e)),
+        }
+    }
+
+    /// Losses and gradients of one segment at the current weights, without a step: what the
+    /// exactness tests compare with burn's autodiff. Gradients are by tensor name, per network.
+    pub fn segment_gradients(
+        &mut self,
+        agent: &Agent,
+        opt: &Optimizers,
+        batch: &EpisodeBatch,
+        seg: Range<usize>,
+        s: &UpdateSettings,
+    ) -> Result<(SegmentLosses, [BTreeMap<String, crate::nets::NamedTensor>; 3]), String> {
+        self.load(agent, opt)?;
+        let (losses, _, _) = self.train_segment(batch, seg, s, false);
+        let w = self.workers.as_ref().ok_or("no networks")?;
+        let g = |i: usize| w[i].net.layout.unflatten(&w[i].grad);
+        Ok((losses, [g(0), g(1), g(2)]))
+    }
+
+    /// Forward, loss and backward of the three networks on one segment, then (with `step`)
+    /// clipping and Adam. Returns the losses, the actor's log-ratios and its gradient norm.
+    fn train_segment(
+        &mut self,
+        batch: &EpisodeBatch,
+        seg: Range<usize>,
+        s: &UpdateSettings,
+        step: bool,
+    ) -> (SegmentLosses, Vec<f64>, f64) {
+        let Some(workers) = self.workers.as_mut() else {
+            return (SegmentLosses::default(), Vec::new(), 0.0);
+        };
+        let ctx = seg.start.saturating_sub(s.window - 1);
+        let x = &batch.observations[ctx * OBS_DIM..seg.end * OBS_DIM];
+        let pass = Pass { x, s_len: seg.end - ctx, off: seg.start - ctx, seg: seg.clone(), batch, settings: s, step };
+        let [wp, wr, wc] = workers;
+        let (rp, rr, rc) = match self.threads {
+            1 => (pass.run(wp, Role::Policy), pass.run(wr, Role::RewardCritic), pass.run(wc, Role::CostCritic)),
+            2 => std::thread::scope(|sc| {
+                let h = sc.spawn(|| (pass.run(wr, Role::RewardCritic), pass.run(wc, Role::CostCritic)));
+                let rp = pass.run(wp, Role::Policy);
+                let (rr, rc) = h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+                (rp, rr, rc)
+            }),
+            _ => std::thread::scope(|sc| {
+                let hr = sc.spawn(|| pass.run(wr, Role::RewardCritic));
+                let hc = sc.spawn(|| pass.run(wc, Role::CostCritic));
+                let rp = pass.run(wp, Role::Policy);
+                let join = |h: std::thread::ScopedJoinHandle<'_, WorkerReport>| {
+                    h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))
+                };
+                (rp, join(hr), join(hc))
+            }),
+        };
+        let losses = SegmentLosses { actor: rp.loss, step: rp.step, cycle: rp.cycle, vr: rr.loss, vc: rc.loss };
+        (losses, rp.log_ratio, rp.grad_norm)
+    }
+}
+
+/// One segment's shared, read-only inputs.
+struct Pass<'a> {
+    x: &'a [f32],
+    s_len: usize,
+    off: usize,
+    seg: Range<usize>,
+    batch: &'a EpisodeBatch,
+    settings: &'a UpdateSettings,
+    step: bool,
+}
+
+impl Pass<'_> {
+    fn run(&self, w: &mut Worker, role: Role) -> WorkerReport {
+        let (b, s, seg) = (self.batch, self.settings, self.seg.clone());
+        let len = seg.len();
+        w.grad.iter_mut().for_each(|g| *g = 0.0);
+        let out = w.net.forward(self.x, self.s_len, self.off, &mut w.tape);
+        w.d_out.clear();
+        w.d_out.resize(out.len(), 0.0);
+        let mut report = WorkerReport::default();
+        match role {
+            Role::Policy => {
+                let ls_at = w.net.layout.log_std().unwrap_or(0);
+                let log_std = &w.net.params[ls_at..ls_at + ACT_DIM];
+                let targets = ActorTargets {
+                    actions: &b.actions[seg.start * ACT_DIM..seg.end * ACT_DIM],
+                    logp_old: &b.logp_old[seg.clone()],
+                    adv: &b.advantages[seg.clone()],
+                    upper: &b.upper[seg.clone()],
+                    clip_eps: s.clip_eps,
+                    cycle: s.cycle.map(|(eps_p, alpha)| (eps_p, alpha, b.period)),
+                    entropy_coef: s.entropy_coef,
+                };
+                let o = actor_loss(out, log_std, &targets, &mut w.d_out, &mut w.grad[ls_at..ls_at + ACT_DIM]);
+                report.loss = o.actor;
+                report.step = o.step;
+                report.cycle = o.cycle;
+                report.log_ratio = o.log_ratio;
+            }
+            Role::RewardCritic | Role::CostCritic => {
+                let ret = if role == Role::RewardCritic { &b.returns_r } else { &b.returns_c };
+                report.loss = value_loss(out, &ret[seg.clone()], &mut w.d_out);
+            }
+        }
+        debug_assert_eq!(w.d_out.len(), len * if role == Role::Policy { ACT_DIM } else { 1 });
+        w.net.backward(&mut w.tape, &w.d_out, &mut w.grad);
+        report.grad_norm = w.grad.iter().map(|&g| f64::from(g) * f64::from(g)).sum::<f64>().sqrt();
+        if self.step {
+            let lr = if role == Role::Policy { s.actor_lr } else { s.critic_lr };
+            let factor = clip_factor(report.grad_norm, s.max_grad_norm);
+            let Worker { net, grad, adam, .. } = w;
+            adam.step(&mut net.params, grad, factor, lr);
+        }
+        report
+    }
+}

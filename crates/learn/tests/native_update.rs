@@ -1,0 +1,190 @@
+//! The native update engine against burn's autodiff, the reference: on the same weights and
+//! segment, every preset's losses and every parameter's gradient agree to 1e-5 relative; a
+//! whole update moves the weights the same way; and the engine's results do not depend on how
+//! many threads it uses.
+
+use burn::tensor::{Tensor, TensorData};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use safeswim_core::{ACT_DIM, OBS_DIM};
+use safeswim_learn::agent::{training_device, Agent};
+use safeswim_learn::config::PpoConfig;
+use safeswim_learn::native::NativeEngine;
+use safeswim_learn::nets::{collect_params, MaskCache, NamedTensor};
+use safeswim_learn::optim::Adam;
+use safeswim_learn::ppo::{ppo_update, segment_gradients, upper_bounds, EpisodeBatch, Optimizers, UpdateSettings};
+use safeswim_learn::Preset;
+use std::collections::BTreeMap;
+
+const T: usize = 150;
+
+fn optimizers(cfg: &PpoConfig) -> Optimizers {
+    Optimizers { policy: Adam::new(cfg.adam), reward_critic: Adam::new(cfg.adam), cost_critic: Adam::new(cfg.adam) }
+}
+
+/// An episode whose old log-probabilities lie within ±0.35 of the current policy's, so that
+/// ratios fall on both sides of both clip bounds, with advantages of both signs and some zeros.
+fn episode(agent: &Agent, cfg: &PpoConfig, period: usize, seed: u64) -> EpisodeBatch {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let dev = training_device();
+    let obs: Vec<f32> = (0..(T + 1) * OBS_DIM).map(|_| rng.random_range(-1.5..1.5)).collect();
+    let mut masks = MaskCache::new(cfg.network.bands(), &dev);
+    let x = Tensor::<3>::from_data(TensorData::new(obs.clone(), [1, T + 1, OBS_DIM]), &dev);
+    let mean = agent.policy.mean_sequence(x, &mut masks).narrow(1, 0, T).reshape([T, ACT_DIM]);
+    let mean_v = mean.clone().into_data().convert::<f32>().try_to_vec::<f32>().unwrap();
+    let sigma = cfg.network.log_std_init.exp() as f32;
+    let actions: Vec<f32> =
+        mean_v.iter().map(|&m| m + sigma * Distribution::<f64>::sample(&StandardNormal, &mut rng) as f32).collect();
+    let a = Tensor::<2>::from_data(TensorData::new(actions.clone(), [T, ACT_DIM]), &dev);
+    let logp = agent.policy.log_prob(mean, a).into_data().convert::<f32>().try_to_vec::<f32>().unwrap();
+    let logp_old = logp.iter().map(|&l| f64::from(l) + rng.random_range(-0.35..0.35)).collect();
+    let advantages =
+        (0..T).map(|t| if t % 7 == 3 { 0.0 } else { StandardNormal.sample(&mut rng) }).collect::<Vec<f64>>();
+    let adv_r: Vec<f64> = (0..T).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let adv_c: Vec<f64> = (0..T).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let upper = upper_bounds(cfg.step_clip, cfg.clip_eps, cfg.clip_eps_hi, 20, cfg.ep_warm, &adv_r, &adv_c);
+    EpisodeBatch {
+        observations: obs,
+        actions,
+        logp_old,
+        advantages,
+        upper,
+        returns_r: (0..T).map(|_| rng.random_range(-2.0..2.0)).collect(),
+        returns_c: (0..T).map(|_| rng.random_range(0.0..3.0)).collect(),
+        period,
+    }
+}
+
+fn norm(v: &[f32]) -> f64 {
+    v.iter().map(|&x| f64::from(x) * f64::from(x)).sum::<f64>().sqrt()
+}
+
+/// `‖a − b‖ / ‖b‖` of one tensor.
+fn rel_diff(a: &NamedTensor, b: &NamedTensor) -> f64 {
+    assert_eq!(a.shape, b.shape);
+    let d: Vec<f32> = a.data.iter().zip(&b.data).map(|(x, y)| x - y).collect();
+    norm(&d) / norm(&b.data).max(1e-30)
+}
+
+fn assert_grads_match(what: &str, native: &BTreeMap<String, NamedTensor>, burn: &BTreeMap<String, NamedTensor>) {
+    assert_eq!(native.keys().collect::<Vec<_>>(), burn.keys().collect::<Vec<_>>(), "{what}: tensor sets differ");
+    for (name, b) in burn {
+        assert!(norm(&b.data) > 0.0, "{what}: burn's gradient of {name} is zero, the comparison would be vacuous");
+        let r = rel_diff(&native[name], b);
+        assert!(r <= 1e-5, "{what}: gradient of {name} differs by {r:.2e} relative");
+    }
+}
+
+fn assert_close(what: &str, a: f64, b: f64) {
+    assert!((a - b).abs() <= 1e-5 * b.abs().max(1e-3), "{what}: native {a} vs burn {b}");
+}
+
+/// Compares the two engines on one segment.
+fn compare(cfg: &PpoConfig, period: usize, seg: std::ops::Range<usize>, seed: u64) {
+    let agent = Agent::new(&cfg.network, seed, &training_device());
+    let batch = episode(&agent, cfg, period, seed + 100);
+    let s = UpdateSettings::from_config(cfg);
+    let mut masks = MaskCache::new(cfg.network.bands(), &training_device());
+    let (lb, gb) = segment_gradients(&agent, &batch, seg.clone(), &s, &mut masks);
+    let mut engine = NativeEngine::new(&cfg.network, 1);
+    let (ln, gn) = engine.segment_gradients(&agent, &optimizers(cfg), &batch, seg.clone(), &s).unwrap();
+    let what = format!("cycle {:?}, clip {:?}, H {period}, segment {seg:?}", cfg.cycle_loss, cfg.step_clip);
+    assert_close(&format!("{what}: actor loss"), ln.actor, lb.actor);
+    assert_close(&format!("{what}: step loss"), ln.step, lb.step);
+    assert_eq!(ln.cycle.is_some(), lb.cycle.is_some(), "{what}: cycle loss present");
+    if let (Some(a), Some(b)) = (ln.cycle, lb.cycle) {
+        assert_close(&format!("{what}: cycle loss"), a, b);
+    }
+    assert_close(&format!("{what}: reward critic loss"), ln.vr, lb.vr);
+    assert_close(&format!("{what}: cost critic loss"), ln.vc, lb.vc);
+    for (i, net) in ["policy", "reward critic", "cost critic"].iter().enumerate() {
+        assert_grads_match(&format!("{what}: {net}"), &gn[i], &gb[i]);
+    }
+}
+
+#[test]
+fn every_presets_losses_and_gradients_equal_burns() {
+    for preset in Preset::ALL {
+        let cfg = preset.apply(PpoConfig::default());
+        // First segment (no context), a segment with the full W − 1 context, with whole cycles
+        // and a trailing partial one.
+        compare(&cfg, 23, 0..69, 1);
+        compare(&cfg, 23, 69..138, 2);
+    }
+}
+
+#[test]
+fn a_segment_shorter_than_a_cycle_and_the_entropy_bonus_agree_too() {
+    let cfg = PpoConfig { entropy_coef: 0.01, ..Preset::AcppoPid.apply(PpoConfig::default()) };
+    compare(&cfg, 100, 100..150, 3);
+    compare(&cfg, 40, 40..120, 4);
+}
+
+#[test]
+fn another_architecture_agrees_too() {
+    // Three layers, two heads of width 16, other widths: the engine is not tied to the default.
+    let mut cfg = Preset::AcppoPid.apply(PpoConfig::default());
+    cfg.network.n_layers = 3;
+    cfg.network.d_model = 32;
+    cfg.network.n_heads = 2;
+    cfg.network.d_ff = 48;
+    cfg.network.head_hidden = 24;
+    cfg.network.window = 20;
+    compare(&cfg, 30, 60..120, 5);
+}
+
+fn deltas(before: &Agent, after: &Agent) -> BTreeMap<String, NamedTensor> {
+    let (b, a) = (collect_params(before), collect_params(after));
+    b.iter()
+        .map(|(k, v)| {
+            let d = a[k].data.iter().zip(&v.data).map(|(x, y)| x - y).collect();
+            (k.clone(), NamedTensor { shape: v.shape.clone(), data: d })
+        })
+        .collect()
+}
+
+#[test]
+fn a_whole_update_moves_the_weights_as_burns_does() {
+    let cfg = PpoConfig { epochs: 2, target_kl: None, ..Preset::AcppoPid.apply(PpoConfig::default()) };
+    let agent = Agent::new(&cfg.network, 7, &training_device());
+    let batch = episode(&agent, &cfg, 25, 8);
+    let s = UpdateSettings::from_config(&cfg);
+    let mut masks = MaskCache::new(cfg.network.bands(), &training_device());
+    let (mut ob, mut on) = (optimizers(&cfg), optimizers(&cfg));
+    let (ab, sb) = ppo_update(agent.clone(), &mut ob, &batch, &s, &mut masks, &mut ChaCha8Rng::seed_from_u64(9));
+    let mut engine = NativeEngine::new(&cfg.network, 1);
+    let (an, sn) = engine.update(agent.clone(), &mut on, &batch, &s, &mut ChaCha8Rng::seed_from_u64(9)).unwrap();
+    assert_eq!(sb.minibatches, sn.minibatches);
+    assert_eq!(sb.epochs, sn.epochs);
+    assert_eq!(ob.policy.steps(), on.policy.steps());
+    for (what, a, b) in [("actor", sn.loss_actor, sb.loss_actor), ("vr", sn.loss_vr, sb.loss_vr)] {
+        assert!((a - b).abs() <= 1e-3 * b.abs().max(1e-3), "{what} loss: native {a} vs burn {b}");
+    }
+    assert!((sn.clip_fraction - sb.clip_fraction).abs() < 0.02);
+    // Adam turns each gradient into a step of about lr per element, so compare the steps.
+    let (db, dn) = (deltas(&agent, &ab), deltas(&agent, &an));
+    for (name, b) in &db {
+        assert!(norm(&b.data) > 0.0, "{name} did not move");
+        let r = rel_diff(&dn[name], b);
+        assert!(r <= 1e-3, "{name}: the update differs by {r:.2e} relative");
+    }
+}
+
+#[test]
+fn results_do_not_depend_on_the_number_of_threads() {
+    let cfg = PpoConfig { epochs: 2, ..PpoConfig::default() };
+    let agent = Agent::new(&cfg.network, 11, &training_device());
+    let batch = episode(&agent, &cfg, 30, 12);
+    let s = UpdateSettings::from_config(&cfg);
+    let run = |threads| {
+        let mut opt = optimizers(&cfg);
+        let mut e = NativeEngine::new(&cfg.network, threads);
+        let (a, st) = e.update(agent.clone(), &mut opt, &batch, &s, &mut ChaCha8Rng::seed_from_u64(13)).unwrap();
+        (collect_params(&a), opt.policy.to_named(), opt.cost_critic.to_named(), st)
+    };
+    let one = run(1);
+    for threads in [2, 3] {
+        assert_eq!(run(threads), one, "{threads} threads");
+    }
+}
