@@ -55,6 +55,7 @@ pub fn matmul(c: &mut [f32], a: &[f32], b: &[f32], m: usize, k: usize, n: usize,
 
 /// `y ← x · w + b` for `rows` rows: `x` is `rows × i`, `w` is `i × o` (burn's `Linear` layout),
 /// `b` has `o` entries.
+#[inline(always)]
 pub fn linear(y: &mut [f32], x: &[f32], w: &[f32], b: &[f32], rows: usize, i: usize, o: usize) {
     for row in y[..rows * o].chunks_exact_mut(o) {
         row.copy_from_slice(&b[..o]);
@@ -65,6 +66,7 @@ pub fn linear(y: &mut [f32], x: &[f32], w: &[f32], b: &[f32], rows: usize, i: us
 /// Gradients of [`linear`]: `dw += xᵀ·dy`, `db += Σ_rows dy`, and, when `dx` is given,
 /// `dx ← dy · wᵀ` (or `+=` with `accumulate_dx`).
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub fn linear_backward(
     dy: &[f32],
     x: &[f32],
@@ -87,17 +89,78 @@ pub fn linear_backward(
     }
 }
 
+/// Adds the eight partial sums pairwise.
+#[inline(always)]
+fn reduce8(acc: [f32; 8]) -> f32 {
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]))
+}
+
+/// `Σ a·b` with eight partial sums, which the compiler keeps in one vector register (a single
+/// running sum must stay sequential: float addition is not associative).
+#[inline(always)]
+pub fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let n = a.len().min(b.len());
+    let (ca, cb) = (a[..n].chunks_exact(8), b[..n].chunks_exact(8));
+    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    let mut acc = [0.0f32; 8];
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    reduce8(acc) + tail
+}
+
+/// `Σ a·b·c`, as [`dot`].
+#[inline(always)]
+pub fn dot3(a: &[f32], b: &[f32], c: &[f32]) -> f32 {
+    let n = a.len().min(b.len()).min(c.len());
+    let (ca, cb, cc) = (a[..n].chunks_exact(8), b[..n].chunks_exact(8), c[..n].chunks_exact(8));
+    let tail: f32 =
+        ca.remainder().iter().zip(cb.remainder()).zip(cc.remainder()).map(|((x, y), z)| x * y * z).sum();
+    let mut acc = [0.0f32; 8];
+    for ((x, y), z) in ca.zip(cb).zip(cc) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k] * z[k];
+        }
+    }
+    reduce8(acc) + tail
+}
+
+/// `Σ x` and `Σ (x − m)²` for the `m` the first gives, as [`dot`].
+#[inline(always)]
+fn mean_var(x: &[f32]) -> (f32, f32) {
+    let c = x.chunks_exact(8);
+    let tail: f32 = c.remainder().iter().sum();
+    let mut acc = [0.0f32; 8];
+    for v in c {
+        for k in 0..8 {
+            acc[k] += v[k];
+        }
+    }
+    let mean = (reduce8(acc) + tail) / x.len() as f32;
+    let c = x.chunks_exact(8);
+    let tail: f32 = c.remainder().iter().map(|&v| (v - mean) * (v - mean)).sum();
+    let mut acc = [0.0f32; 8];
+    for v in c {
+        for k in 0..8 {
+            acc[k] += (v[k] - mean) * (v[k] - mean);
+        }
+    }
+    (mean, (reduce8(acc) + tail) / x.len() as f32)
+}
+
 /// burn's `LayerNorm` epsilon.
 pub const LN_EPS: f32 = 1e-5;
 
 /// Layer normalisation of each `d`-wide row: `y = (x − μ)/sqrt(σ² + ε)·γ + β` with the biased
 /// variance. Keeps `xhat` and `1/sqrt(σ² + ε)` for the backward pass.
+#[inline(always)]
 pub fn layer_norm(y: &mut [f32], xhat: &mut [f32], rstd: &mut [f32], x: &[f32], gamma: &[f32], beta: &[f32], d: usize) {
     let rows = rstd.len();
     for r in 0..rows {
         let xr = &x[r * d..(r + 1) * d];
-        let mean = xr.iter().sum::<f32>() / d as f32;
-        let var = xr.iter().map(|&v| (v - mean) * (v - mean)).sum::<f32>() / d as f32;
+        let (mean, var) = mean_var(xr);
         let rs = 1.0 / (var + LN_EPS).sqrt();
         rstd[r] = rs;
         let (hr, yr) = (&mut xhat[r * d..(r + 1) * d], &mut y[r * d..(r + 1) * d]);
@@ -112,6 +175,7 @@ pub fn layer_norm(y: &mut [f32], xhat: &mut [f32], rstd: &mut [f32], x: &[f32], 
 /// Gradient of [`layer_norm`]: `dgamma += Σ dy·x̂`, `dbeta += Σ dy`, and
 /// `dx (+)= rstd·(g − mean(g) − x̂·mean(g·x̂))` with `g = dy·γ`.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub fn layer_norm_backward(
     dx: &mut [f32],
     accumulate: bool,
@@ -125,17 +189,12 @@ pub fn layer_norm_backward(
 ) {
     for (r, &rs) in rstd.iter().enumerate() {
         let (dyr, hr) = (&dy[r * d..(r + 1) * d], &xhat[r * d..(r + 1) * d]);
-        let mut mean_g = 0.0f32;
-        let mut mean_gh = 0.0f32;
         for e in 0..d {
-            let g = dyr[e] * gamma[e];
-            mean_g += g;
-            mean_gh += g * hr[e];
             dgamma[e] += dyr[e] * hr[e];
             dbeta[e] += dyr[e];
         }
-        mean_g /= d as f32;
-        mean_gh /= d as f32;
+        let mean_g = dot(dyr, &gamma[..d]) / d as f32;
+        let mean_gh = dot3(dyr, &gamma[..d], hr) / d as f32;
         let dxr = &mut dx[r * d..(r + 1) * d];
         for e in 0..d {
             let v = rs * (dyr[e] * gamma[e] - mean_g - hr[e] * mean_gh);
@@ -153,14 +212,22 @@ const FRAC_1_SQRT_2: f32 = std::f32::consts::FRAC_1_SQRT_2;
 const INV_SQRT_2PI: f32 = 0.398_942_3;
 
 /// Exact (erf) GELU, as burn's: `x/2 · (1 + erf(x/√2))`.
+#[inline(always)]
 pub fn gelu(x: f32) -> f32 {
     0.5 * x * (1.0 + libm::erff(x * FRAC_1_SQRT_2))
 }
 
 /// `d gelu(x)/dx = Φ(x) + x·φ(x)`.
+#[inline(always)]
 pub fn gelu_grad(x: f32) -> f32 {
+    gelu_and_grad(x).1
+}
+
+/// `gelu(x)` and its derivative from one `erf`.
+#[inline(always)]
+pub fn gelu_and_grad(x: f32) -> (f32, f32) {
     let cdf = 0.5 * (1.0 + libm::erff(x * FRAC_1_SQRT_2));
-    cdf + x * INV_SQRT_2PI * (-0.5 * x * x).exp()
+    (x * cdf, cdf + x * INV_SQRT_2PI * (-0.5 * x * x).exp())
 }
 
 #[cfg(test)]

@@ -10,7 +10,7 @@
 //! discards the context afterwards. Positions keep their index in the pass, so RoPE sees the
 //! same angles as in burn.
 
-use crate::native::matmul::{gelu, gelu_grad, layer_norm, layer_norm_backward, linear, linear_backward};
+use crate::native::matmul::{dot, gelu_and_grad, layer_norm, layer_norm_backward, linear, linear_backward, matmul};
 use crate::nets::params::NamedTensor;
 use std::collections::BTreeMap;
 
@@ -232,6 +232,7 @@ impl RopeTable {
         RopeTable { cos, sin, pairs }
     }
 
+    #[inline(always)]
     /// Rotates the head-width vector `x` (interleaved pairs) to position `pos`.
     fn rotate(&self, x: &mut [f32], pos: usize) {
         let (c, s) = (&self.cos[pos * self.pairs..], &self.sin[pos * self.pairs..]);
@@ -242,6 +243,7 @@ impl RopeTable {
         }
     }
 
+    #[inline(always)]
     /// The transpose of [`rotate`](Self::rotate), for gradients.
     fn rotate_back(&self, g: &[f32], out: &mut [f32], pos: usize) {
         let (c, s) = (&self.cos[pos * self.pairs..], &self.sin[pos * self.pairs..]);
@@ -272,6 +274,7 @@ struct BlockTape {
     h2: Vec<f32>,
     ff_pre: Vec<f32>,
     ff_act: Vec<f32>,
+    ff_dact: Vec<f32>,
 }
 
 /// The activations of one pass, reused from pass to pass so a training run allocates them
@@ -298,8 +301,26 @@ pub struct Tape {
     g_dp: Vec<f32>,
 }
 
+/// Whether this CPU runs the AVX2 build of the passes. Compiled for the baseline x86-64 ISA,
+/// Rust would use 128-bit vectors only; the passes are compiled a second time with AVX2 and
+/// selected at run time. Without FMA contraction (Rust never fuses `a·b + c` on its own) both
+/// builds round identically.
+#[cfg(target_arch = "x86_64")]
+pub fn wide_vectors() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}
+
+/// `v` as `n` zeros, for buffers that are accumulated into.
+#[inline(always)]
 fn sized(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
     v.clear();
+    v.resize(n, 0.0);
+    v
+}
+
+/// `v` with `n` entries of any value, for buffers that are overwritten whole.
+#[inline(always)]
+fn fit(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
     v.resize(n, 0.0);
     v
 }
@@ -320,6 +341,22 @@ impl NativeNet {
     /// (row-major `(s − first) × d_output`); `tape` keeps what [`backward`](Self::backward)
     /// needs.
     pub fn forward<'t>(&self, x: &[f32], s: usize, first: usize, tape: &'t mut Tape) -> &'t [f32] {
+        #[cfg(target_arch = "x86_64")]
+        if wide_vectors() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            return unsafe { self.forward_avx2(x, s, first, tape) };
+        }
+        self.forward_impl(x, s, first, tape)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn forward_avx2<'t>(&self, x: &[f32], s: usize, first: usize, tape: &'t mut Tape) -> &'t [f32] {
+        self.forward_impl(x, s, first, tape)
+    }
+
+    #[inline(always)]
+    fn forward_impl<'t>(&self, x: &[f32], s: usize, first: usize, tape: &'t mut Tape) -> &'t [f32] {
         let l = &self.layout;
         let NetDims { d_input, d_model: d, d_ff, head_hidden: hh, d_output, .. } = l.dims;
         let p = &self.params;
@@ -330,7 +367,7 @@ impl NativeNet {
         tape.xs.resize_with(l.blocks.len() + 1, Vec::new);
         tape.blocks.resize_with(l.blocks.len(), BlockTape::default);
         let e = l.embed;
-        linear(sized(&mut tape.xs[0], s * d), &tape.input, &p[e.w..], &p[e.b..], s, d_input, d);
+        linear(fit(&mut tape.xs[0], s * d), &tape.input, &p[e.w..], &p[e.b..], s, d_input, d);
         for (bi, (blk, &(a, q))) in l.blocks.iter().zip(&rows).enumerate() {
             let (before, after) = tape.xs.split_at_mut(bi + 1);
             self.block_forward(blk, l.bands[bi], a, q, s, &before[bi], &mut after[0], &mut tape.blocks[bi]);
@@ -339,23 +376,24 @@ impl NativeNet {
         let x_last = &tape.xs[l.blocks.len()];
         let no = l.norm_out;
         layer_norm(
-            sized(&mut tape.y, n * d),
-            sized(&mut tape.xhat_out, n * d),
-            sized(&mut tape.rstd_out, n),
+            fit(&mut tape.y, n * d),
+            fit(&mut tape.xhat_out, n * d),
+            fit(&mut tape.rstd_out, n),
             x_last,
             &p[no.g..no.g + d],
             &p[no.b..no.b + d],
             d,
         );
         let (hid, out) = (l.head_hidden, l.head_output);
-        linear(sized(&mut tape.hidden, n * hh), &tape.y, &p[hid.w..], &p[hid.b..], n, d, hh);
+        linear(fit(&mut tape.hidden, n * hh), &tape.y, &p[hid.w..], &p[hid.b..], n, d, hh);
         tape.hidden.iter_mut().for_each(|v| *v = v.tanh());
-        linear(sized(&mut tape.out, n * d_output), &tape.hidden, &p[out.w..], &p[out.b..], n, hh, d_output);
+        linear(fit(&mut tape.out, n * d_output), &tape.hidden, &p[out.w..], &p[out.b..], n, hh, d_output);
         debug_assert_eq!(d_ff, l.dims.d_ff);
         &tape.out
     }
 
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn block_forward(
         &self,
         blk: &BlockAt,
@@ -376,24 +414,24 @@ impl NativeNet {
         t.q = q;
         let na = blk.norm_attn;
         layer_norm(
-            sized(&mut t.h1, n_in * d),
-            sized(&mut t.xhat1, n_in * d),
-            sized(&mut t.rstd1, n_in),
+            fit(&mut t.h1, n_in * d),
+            fit(&mut t.xhat1, n_in * d),
+            fit(&mut t.rstd1, n_in),
             x_in,
             &p[na.g..na.g + d],
             &p[na.b..na.b + d],
             d,
         );
-        linear(sized(&mut t.qkv, n_in * 3 * d), &t.h1, &p[blk.qkv.w..], &p[blk.qkv.b..], n_in, d, 3 * d);
+        linear(fit(&mut t.qkv, n_in * 3 * d), &t.h1, &p[blk.qkv.w..], &p[blk.qkv.b..], n_in, d, 3 * d);
         // Rotated queries (query rows) and keys (all rows), at their positions in the pass.
-        let q_rot = sized(&mut t.q_rot, nq * d);
+        let q_rot = fit(&mut t.q_rot, nq * d);
         for r in 0..nq {
             q_rot[r * d..(r + 1) * d].copy_from_slice(&t.qkv[(q0 + r) * 3 * d..(q0 + r) * 3 * d + d]);
             for h in 0..heads {
                 self.rope.rotate(&mut q_rot[r * d + h * hd..r * d + (h + 1) * hd], q + r);
             }
         }
-        let k_rot = sized(&mut t.k_rot, n_in * d);
+        let k_rot = fit(&mut t.k_rot, n_in * d);
         for r in 0..n_in {
             k_rot[r * d..(r + 1) * d].copy_from_slice(&t.qkv[r * 3 * d + d..r * 3 * d + 2 * d]);
             for h in 0..heads {
@@ -402,7 +440,7 @@ impl NativeNet {
         }
         // Banded softmax attention; probs[(r·H + h)·band + t] for key row j = lo + t.
         let scale = 1.0 / (hd as f32).sqrt();
-        let probs = sized(&mut t.probs, nq * heads * band);
+        let probs = fit(&mut t.probs, nq * heads * band);
         let ctx = sized(&mut t.ctx, nq * d);
         for r in 0..nq {
             let i = q0 + r;
@@ -413,7 +451,7 @@ impl NativeNet {
                 let mut max = f32::NEG_INFINITY;
                 for (tt, j) in (lo..=i).enumerate() {
                     let kv = &t.k_rot[j * d + h * hd..j * d + (h + 1) * hd];
-                    let sc = qv.iter().zip(kv).map(|(x, y)| x * y).sum::<f32>() * scale;
+                    let sc = dot(qv, kv) * scale;
                     pr[tt] = sc;
                     max = max.max(sc);
                 }
@@ -435,25 +473,26 @@ impl NativeNet {
             }
         }
         // x_mid = x_in[queries] + out(ctx), kept in x_out until the feed-forward adds to it.
-        let x_mid = sized(x_out, nq * d);
+        let x_mid = fit(x_out, nq * d);
         linear(x_mid, &t.ctx, &p[blk.out.w..], &p[blk.out.b..], nq, d, d);
         for (m, &xi) in x_mid.iter_mut().zip(&x_in[q0 * d..]) {
             *m += xi;
         }
         let nf = blk.norm_ff;
         layer_norm(
-            sized(&mut t.h2, nq * d),
-            sized(&mut t.xhat2, nq * d),
-            sized(&mut t.rstd2, nq),
+            fit(&mut t.h2, nq * d),
+            fit(&mut t.xhat2, nq * d),
+            fit(&mut t.rstd2, nq),
             x_mid,
             &p[nf.g..nf.g + d],
             &p[nf.b..nf.b + d],
             d,
         );
-        linear(sized(&mut t.ff_pre, nq * d_ff), &t.h2, &p[blk.ff_in.w..], &p[blk.ff_in.b..], nq, d, d_ff);
-        let act = sized(&mut t.ff_act, nq * d_ff);
-        for (y, &x) in act.iter_mut().zip(&t.ff_pre) {
-            *y = gelu(x);
+        linear(fit(&mut t.ff_pre, nq * d_ff), &t.h2, &p[blk.ff_in.w..], &p[blk.ff_in.b..], nq, d, d_ff);
+        let act = fit(&mut t.ff_act, nq * d_ff);
+        let dact = fit(&mut t.ff_dact, nq * d_ff);
+        for ((y, dy), &x) in act.iter_mut().zip(dact.iter_mut()).zip(&t.ff_pre) {
+            (*y, *dy) = gelu_and_grad(x);
         }
         // x_out = x_mid + ff_out(act): accumulate onto x_mid with the bias added first.
         let fo = blk.ff_out;
@@ -462,13 +501,29 @@ impl NativeNet {
                 *v += bb;
             }
         }
-        crate::native::matmul::matmul(x_mid, &t.ff_act, &p[fo.w..], nq, d_ff, d, false, false, true);
+        matmul(x_mid, &t.ff_act, &p[fo.w..], nq, d_ff, d, false, false, true);
     }
 
     /// Adds to `grad` (same layout as the parameters) the gradient of `Σ d_out · outputs`,
     /// for the pass last recorded in `tape`. `log_std` is not touched: it is not part of the
     /// pass.
     pub fn backward(&self, tape: &mut Tape, d_out: &[f32], grad: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        if wide_vectors() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            return unsafe { self.backward_avx2(tape, d_out, grad) };
+        }
+        self.backward_impl(tape, d_out, grad)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn backward_avx2(&self, tape: &mut Tape, d_out: &[f32], grad: &mut [f32]) {
+        self.backward_impl(tape, d_out, grad)
+    }
+
+    #[inline(always)]
+    fn backward_impl(&self, tape: &mut Tape, d_out: &[f32], grad: &mut [f32]) {
         let l = &self.layout;
         let NetDims { d_input, d_model: d, head_hidden: hh, d_output, .. } = l.dims;
         let p = &self.params;
@@ -476,7 +531,7 @@ impl NativeNet {
         let n = tape.out.len() / d_output;
         let (hid, out) = (l.head_hidden, l.head_output);
         // Head: output linear, tanh, hidden linear.
-        let g_hidden = sized(&mut tape.g_a, n * hh);
+        let g_hidden = fit(&mut tape.g_a, n * hh);
         {
             let (dw, rest) = grad[out.w..].split_at_mut(out.b - out.w);
             linear_backward(
@@ -494,7 +549,7 @@ impl NativeNet {
         for (g, &t) in g_hidden.iter_mut().zip(&tape.hidden) {
             *g *= 1.0 - t * t;
         }
-        let g_y = sized(&mut tape.g_b, n * d);
+        let g_y = fit(&mut tape.g_b, n * d);
         {
             let (dw, rest) = grad[hid.w..].split_at_mut(hid.b - hid.w);
             linear_backward(&tape.g_a, &tape.y, &p[hid.w..], dw, &mut rest[..hh], Some((g_y, false)), n, d, hh);
@@ -505,7 +560,7 @@ impl NativeNet {
         {
             let (dg, db) = grad[no.g..no.g + 2 * d].split_at_mut(d);
             layer_norm_backward(
-                sized(&mut g_x, n * d),
+                fit(&mut g_x, n * d),
                 false,
                 &tape.g_b,
                 &tape.xhat_out,
@@ -528,6 +583,7 @@ impl NativeNet {
 
     /// Gradient through block `bi`: takes the gradient at its output rows, returns the one at
     /// its input rows.
+    #[inline(always)]
     fn block_backward(&self, bi: usize, tape: &mut Tape, g_out: Vec<f32>, grad: &mut [f32]) -> Vec<f32> {
         let l = &self.layout;
         let blk = l.blocks[bi];
@@ -541,16 +597,16 @@ impl NativeNet {
         let (n_in, nq, q0) = (s - a, s - q, q - a);
         let x_mid_rows = nq;
         // Feed-forward: out = x_mid + ff_out(gelu(ff_in(LN2(x_mid)))).
-        let g_act = sized(&mut tape.g_a, nq * d_ff);
+        let g_act = fit(&mut tape.g_a, nq * d_ff);
         {
             let fo = blk.ff_out;
             let (dw, rest) = grad[fo.w..].split_at_mut(fo.b - fo.w);
             linear_backward(&g_out, &t.ff_act, &p[fo.w..], dw, &mut rest[..d], Some((g_act, false)), nq, d_ff, d);
         }
-        for (g, &x) in g_act.iter_mut().zip(&t.ff_pre) {
-            *g *= gelu_grad(x);
+        for (g, &dy) in g_act.iter_mut().zip(&t.ff_dact) {
+            *g *= dy;
         }
-        let g_h2 = sized(&mut tape.g_b, nq * d);
+        let g_h2 = fit(&mut tape.g_b, nq * d);
         {
             let fi = blk.ff_in;
             let (dw, rest) = grad[fi.w..].split_at_mut(fi.b - fi.w);
@@ -565,7 +621,7 @@ impl NativeNet {
         }
         debug_assert_eq!(g_mid.len(), x_mid_rows * d);
         // Attention output projection.
-        let g_ctx = sized(&mut tape.g_a, nq * d);
+        let g_ctx = fit(&mut tape.g_a, nq * d);
         {
             let o = blk.out;
             let (dw, rest) = grad[o.w..].split_at_mut(o.b - o.w);
@@ -576,7 +632,7 @@ impl NativeNet {
         let g_qkv = sized(&mut tape.g_qkv, n_in * 3 * d);
         let g_qrot = sized(&mut tape.g_qrot, nq * d);
         let g_krot = sized(&mut tape.g_krot, n_in * d);
-        let dp = sized(&mut tape.g_dp, band);
+        let dp = fit(&mut tape.g_dp, band);
         for r in 0..nq {
             let i = q0 + r;
             let lo = (i + 1).saturating_sub(band);
@@ -584,19 +640,19 @@ impl NativeNet {
             for h in 0..heads {
                 let gc = &g_ctx[r * d + h * hd..r * d + (h + 1) * hd];
                 let pr = &t.probs[(r * heads + h) * band..(r * heads + h) * band + nk];
-                let mut dot = 0.0f32;
+                let mut p_dp = 0.0f32;
                 for (tt, j) in (lo..=i).enumerate() {
                     let vrow = j * 3 * d + 2 * d + h * hd;
                     let vv = &t.qkv[vrow..vrow + hd];
-                    dp[tt] = gc.iter().zip(vv).map(|(x, y)| x * y).sum();
-                    dot += pr[tt] * dp[tt];
+                    dp[tt] = dot(gc, vv);
+                    p_dp += pr[tt] * dp[tt];
                     for (gv, &g) in g_qkv[vrow..vrow + hd].iter_mut().zip(gc) {
                         *gv += pr[tt] * g;
                     }
                 }
                 let qv = &t.q_rot[r * d + h * hd..r * d + (h + 1) * hd];
                 for (tt, j) in (lo..=i).enumerate() {
-                    let ds = pr[tt] * (dp[tt] - dot) * scale;
+                    let ds = pr[tt] * (dp[tt] - p_dp) * scale;
                     let kv = &t.k_rot[j * d + h * hd..j * d + (h + 1) * hd];
                     for (gq, &k) in g_qrot[r * d + h * hd..r * d + (h + 1) * hd].iter_mut().zip(kv) {
                         *gq += ds * k;
@@ -628,7 +684,7 @@ impl NativeNet {
                 );
             }
         }
-        let g_h1 = sized(&mut tape.g_b, n_in * d);
+        let g_h1 = fit(&mut tape.g_b, n_in * d);
         {
             let qk = blk.qkv;
             let (dw, rest) = grad[qk.w..].split_at_mut(qk.b - qk.w);
@@ -650,7 +706,7 @@ impl NativeNet {
             let na = blk.norm_attn;
             let (dg, db) = grad[na.g..na.g + 2 * d].split_at_mut(d);
             layer_norm_backward(
-                sized(&mut g_in, n_in * d),
+                fit(&mut g_in, n_in * d),
                 false,
                 &tape.g_b,
                 &t.xhat1,

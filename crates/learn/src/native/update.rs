@@ -56,6 +56,22 @@ impl FlatAdam {
 
     /// One Adam step of `params` with `grad · scale`, in burn's `f32` arithmetic and order.
     fn step(&mut self, params: &mut [f32], grad: &[f32], scale: f64, lr: f64) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::native::network::wide_vectors() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            return unsafe { self.step_avx2(params, grad, scale, lr) };
+        }
+        self.step_impl(params, grad, scale, lr)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn step_avx2(&mut self, params: &mut [f32], grad: &[f32], scale: f64, lr: f64) {
+        self.step_impl(params, grad, scale, lr)
+    }
+
+    #[inline(always)]
+    fn step_impl(&mut self, params: &mut [f32], grad: &[f32], scale: f64, lr: f64) {
         self.step += 1;
         let c = self.config;
         let t = self.step as i32;
