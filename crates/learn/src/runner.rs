@@ -1,52 +1,85 @@
 //! Single-window policy inference: what runs at every control step.
 //!
-//! A [`PolicyRunner`] holds the policy on the plain (no-autodiff) device, the normaliser and the
-//! per-layer key/value caches of the running episode. Each call pushes one observation through
-//! both encoder layers at the cost of one position per layer
-//! ([`crate::nets::SequenceEncoder::step`]); the result equals the banded pass over the window
-//! of the last `W` observations (fewer at the episode start, no padding), which is what training
-//! computes (test `tests/sequence_pass.rs`).
+//! A [`PolicyRunner`] holds the policy, the normaliser and the per-layer key/value caches of
+//! the running episode. Each call pushes one observation through every encoder layer at the
+//! cost of one position per layer; the result equals the banded pass over the window of the
+//! last `W` observations (fewer at the episode start, no padding), which is what training
+//! computes (tests `tests/sequence_pass.rs`, `tests/native_update.rs`). The step runs on the
+//! native passes ([`crate::native::step`]), about five times faster than burn's
+//! ([`crate::nets::SequenceEncoder::step`]), which remains for a policy the native layout
+//! does not fit.
 
 use crate::agent::inference_device;
 use crate::error::{LearnError, Result};
+use crate::native::{NativeNet, StepState};
 use crate::nets::{PolicyNet, StepCache};
 use crate::normalize::ObsNormalizer;
 use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};
 use safeswim_core::{Observation, ACT_DIM, OBS_DIM};
 
+/// Which implementation runs the steps, with its episode state.
+#[derive(Debug)]
+enum StepEngine {
+    Native { net: Box<NativeNet>, state: StepState },
+    Burn { policy: Box<PolicyNet>, cache: StepCache, bands: Vec<usize>, device: Device },
+}
+
 /// The policy, its normaliser and the inference state of the running episode.
 #[derive(Debug)]
 pub struct PolicyRunner {
-    policy: PolicyNet,
+    engine: StepEngine,
+    action_std: [f64; ACT_DIM],
     normalizer: ObsNormalizer,
     std: [f64; OBS_DIM],
-    bands: Vec<usize>,
-    cache: StepCache,
     row: Vec<f32>,
-    device: Device,
 }
 
 impl PolicyRunner {
     /// A runner for `policy` (copied to the inference device) whose encoder layers use the
     /// causal `bands` (see [`crate::net_config::NetworkConfig::bands`]).
     pub fn new(policy: &PolicyNet, normalizer: ObsNormalizer, bands: Vec<usize>) -> Self {
+        let engine = match NativeNet::of_policy(policy, &bands) {
+            Ok(net) => StepEngine::Native { net: Box::new(net), state: StepState::default() },
+            Err(reason) => {
+                tracing::debug!("policy steps on burn: the native layout does not fit ({reason})");
+                Self::burn_engine(policy, bands)
+            }
+        };
+        Self::with_engine(policy, normalizer, engine)
+    }
+
+    /// A runner on burn's incremental pass, the reference the native step is tested against.
+    pub fn new_burn(policy: &PolicyNet, normalizer: ObsNormalizer, bands: Vec<usize>) -> Self {
+        Self::with_engine(policy, normalizer, Self::burn_engine(policy, bands))
+    }
+
+    fn burn_engine(policy: &PolicyNet, bands: Vec<usize>) -> StepEngine {
         let device = inference_device();
-        let std = normalizer.std();
-        PolicyRunner {
-            policy: policy.valid().to_device(&device),
-            normalizer,
-            std,
-            bands,
+        StepEngine::Burn {
+            policy: Box::new(policy.valid().to_device(&device)),
             cache: StepCache::default(),
-            row: Vec::with_capacity(OBS_DIM),
+            bands,
             device,
         }
     }
 
+    fn with_engine(policy: &PolicyNet, normalizer: ObsNormalizer, engine: StepEngine) -> Self {
+        let v = policy.log_std.val().into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default();
+        let mut action_std = [0.0; ACT_DIM];
+        for (k, sk) in action_std.iter_mut().enumerate() {
+            *sk = v.get(k).map(|l| (*l as f64).exp()).unwrap_or(0.0);
+        }
+        let std = normalizer.std();
+        PolicyRunner { engine, action_std, normalizer, std, row: Vec::with_capacity(OBS_DIM) }
+    }
+
     /// Forgets the episode's observations.
     pub fn reset(&mut self) {
-        self.cache.clear();
+        match &mut self.engine {
+            StepEngine::Native { state, .. } => state.clear(),
+            StepEngine::Burn { cache, .. } => cache.clear(),
+        }
     }
 
     /// The normaliser in use.
@@ -56,12 +89,7 @@ impl PolicyRunner {
 
     /// The policy's σ per action component.
     pub fn action_std(&self) -> [f64; ACT_DIM] {
-        let v = self.policy.log_std.val().into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default();
-        let mut s = [0.0; ACT_DIM];
-        for (k, sk) in s.iter_mut().enumerate() {
-            *sk = v.get(k).map(|l| (*l as f64).exp()).unwrap_or(0.0);
-        }
-        s
+        self.action_std
     }
 
     /// Feeds `obs` (the next observation of the episode) and returns the policy's mean action
@@ -70,12 +98,26 @@ impl PolicyRunner {
     pub fn mean_action(&mut self, obs: &Observation) -> Result<[f64; ACT_DIM]> {
         self.row.clear();
         self.normalizer.normalize_into(&obs.to_array(), &self.std, &mut self.row);
-        let x = Tensor::<3>::from_data(TensorData::new(self.row.clone(), [1, 1, OBS_DIM]), &self.device);
-        let out = self.policy.mean_step(x, &mut self.cache, &self.bands);
-        let v = out.into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default();
-        if v.len() != ACT_DIM || !v.iter().all(|x| x.is_finite()) {
+        let mut mean = [f64::NAN; ACT_DIM];
+        match &mut self.engine {
+            StepEngine::Native { net, state } => {
+                let out = net.step(&self.row, state);
+                for (m, &o) in mean.iter_mut().zip(out) {
+                    *m = f64::from(o);
+                }
+            }
+            StepEngine::Burn { policy, cache, bands, device } => {
+                let x = Tensor::<3>::from_data(TensorData::new(self.row.clone(), [1, 1, OBS_DIM]), &*device);
+                let out = policy.mean_step(x, cache, bands);
+                let v = out.into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default();
+                for (m, &o) in mean.iter_mut().zip(&v) {
+                    *m = f64::from(o);
+                }
+            }
+        }
+        if !mean.iter().all(|x| x.is_finite()) {
             return Err(LearnError::NonFinite { what: "policy mean action", episode: 0 });
         }
-        Ok([v[0] as f64, v[1] as f64])
+        Ok(mean)
     }
 }

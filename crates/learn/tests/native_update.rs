@@ -188,3 +188,62 @@ fn results_do_not_depend_on_the_number_of_threads() {
         assert_eq!(run(threads), one, "{threads} threads");
     }
 }
+
+#[test]
+fn native_control_steps_equal_burns_incremental_pass() {
+    use safeswim_core::{JointPair, JointState, Observation, Wrench};
+    use safeswim_learn::normalize::{NormalizerMode, ObsNormalizer};
+    use safeswim_learn::runner::PolicyRunner;
+    let cfg = PpoConfig::default();
+    let agent = Agent::new(&cfg.network, 21, &training_device());
+    let norm = ObsNormalizer::identity(NormalizerMode::Fixed);
+    let mut native = PolicyRunner::new(&agent.policy, norm.clone(), cfg.network.bands());
+    let mut burn = PolicyRunner::new_burn(&agent.policy, norm, cfg.network.bands());
+    let mut rng = ChaCha8Rng::seed_from_u64(22);
+    let mut worst = 0.0f64;
+    let mut scale = 0.0f64;
+    // Past the window, so the caches drop their oldest entries; then a reset.
+    for t in 0..90 {
+        if t == 60 {
+            native.reset();
+            burn.reset();
+        }
+        let mut r = || rng.random_range(-1.0..1.0);
+        let o = Observation {
+            joints: JointState { angle: JointPair::new(1.5 + r(), 3.0 + r()), velocity: JointPair::new(r(), r()) },
+            phase: [r(), r()],
+            wrench: Wrench { fx: r(), fz: r(), my: 0.1 * r(), ..Wrench::ZERO },
+        };
+        let (a, b) = (native.mean_action(&o).unwrap(), burn.mean_action(&o).unwrap());
+        for k in 0..ACT_DIM {
+            worst = worst.max((a[k] - b[k]).abs());
+            scale = scale.max(b[k].abs());
+        }
+    }
+    assert!(scale > 1e-4, "outputs too small to compare: {scale}");
+    assert!(worst <= 1e-5 * scale, "native step differs by {worst:.2e} (outputs up to {scale:.2e})");
+    assert_eq!(native.action_std(), burn.action_std());
+}
+
+#[test]
+fn the_native_episode_pass_equals_burns() {
+    let cfg = PpoConfig::default();
+    let agent = Agent::new(&cfg.network, 31, &training_device());
+    let batch = episode(&agent, &cfg, 30, 32);
+    let mut engine = NativeEngine::new(&cfg.network, 1);
+    let (logp, vr, _) = engine.evaluate(&agent, &batch.observations, &batch.actions, T).unwrap();
+    let dev = training_device();
+    let mut masks = MaskCache::new(cfg.network.bands(), &dev);
+    let x = Tensor::<3>::from_data(TensorData::new(batch.observations.clone(), [1, T + 1, OBS_DIM]), &dev);
+    let want_vr = agent.reward_critic.value_sequence(x.clone(), &mut masks).into_data().try_to_vec::<f32>().unwrap();
+    let mean = agent.policy.mean_sequence(x, &mut masks).narrow(1, 0, T).reshape([T, ACT_DIM]);
+    let a = Tensor::<2>::from_data(TensorData::new(batch.actions.clone(), [T, ACT_DIM]), &dev);
+    let want_logp = agent.policy.log_prob(mean, a).into_data().try_to_vec::<f32>().unwrap();
+    assert_eq!((logp.len(), vr.len()), (T, T + 1));
+    for (got, want) in [(logp, want_logp), (vr, want_vr)] {
+        let scale = want.iter().fold(0.0f64, |m, &w| m.max(f64::from(w).abs()));
+        for (g, &w) in got.iter().zip(&want) {
+            assert!((g - f64::from(w)).abs() <= 1e-5 * scale, "{g} vs {w}");
+        }
+    }
+}

@@ -51,6 +51,24 @@ pub struct ActorOutcome {
     pub log_ratio: Vec<f64>,
 }
 
+/// `log N(a; μ, σ²)` summed over the `k = log_std.len()` components of each row, in `f32` and in
+/// the order [`crate::nets::PolicyNet::log_prob`] evaluates it; `z` receives `(a − μ)/σ`.
+pub fn log_prob(mean: &[f32], log_std: &[f32], actions: &[f32], z: &mut [f32]) -> Vec<f32> {
+    let k = log_std.len();
+    let half_ln_2pi = (0.5 * LN_2PI) as f32;
+    (0..mean.len() / k)
+        .map(|i| {
+            let mut lp = 0.0f32;
+            for c in 0..k {
+                let zz = (actions[i * k + c] - mean[i * k + c]) / log_std[c].exp();
+                z[i * k + c] = zz;
+                lp += zz * zz * -0.5 - log_std[c] - half_ln_2pi;
+            }
+            lp
+        })
+        .collect()
+}
+
 /// Gaussian log-densities, the actor loss, and its gradients: `d_mean` (`len × k`, overwritten)
 /// with respect to the means and `d_log_std` (`k`, accumulated) with respect to `log σ`.
 pub fn actor_loss(
@@ -62,19 +80,9 @@ pub fn actor_loss(
 ) -> ActorOutcome {
     let k = log_std.len();
     let n = t.logp_old.len();
-    let half_ln_2pi = (0.5 * LN_2PI) as f32;
-    // log π(a|s) in f32, in the order burn evaluates it.
     let mut z = vec![0.0f32; n * k];
-    let mut log_ratio = Vec::with_capacity(n);
-    for i in 0..n {
-        let mut lp = 0.0f32;
-        for c in 0..k {
-            let zz = (t.actions[i * k + c] - mean[i * k + c]) / log_std[c].exp();
-            z[i * k + c] = zz;
-            lp += zz * zz * -0.5 - log_std[c] - half_ln_2pi;
-        }
-        log_ratio.push(f64::from(lp - t.logp_old[i] as f32));
-    }
+    let logp = log_prob(mean, log_std, t.actions, &mut z);
+    let log_ratio: Vec<f64> = logp.iter().zip(t.logp_old).map(|(&lp, &old)| f64::from(lp - old as f32)).collect();
     // dL/dlogp_t of the step surrogate, −mean_t min(ρA, clip(ρ)A).
     let lo = 1.0 - t.clip_eps;
     let mut step = 0.0;

@@ -116,8 +116,7 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
 pub fn dot3(a: &[f32], b: &[f32], c: &[f32]) -> f32 {
     let n = a.len().min(b.len()).min(c.len());
     let (ca, cb, cc) = (a[..n].chunks_exact(8), b[..n].chunks_exact(8), c[..n].chunks_exact(8));
-    let tail: f32 =
-        ca.remainder().iter().zip(cb.remainder()).zip(cc.remainder()).map(|((x, y), z)| x * y * z).sum();
+    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).zip(cc.remainder()).map(|((x, y), z)| x * y * z).sum();
     let mut acc = [0.0f32; 8];
     for ((x, y), z) in ca.zip(cb).zip(cc) {
         for k in 0..8 {

@@ -1,6 +1,7 @@
-//! The PPO update without an autodiff engine: hand-written forward and backward passes of the
-//! policy and critics ([`network`]), the losses differentiated by hand ([`loss`]), and the
-//! update loop on flat parameter vectors ([`update`]), on the `gemm` kernels ([`matmul`]).
+//! The policy and critics without an autodiff engine: hand-written forward and backward passes
+//! ([`network`]), the losses differentiated by hand ([`loss`]), the PPO update loop on flat
+//! parameter vectors ([`update`]) and incremental control-step inference ([`step`]), on the
+//! `gemm` kernels ([`matmul`]).
 //!
 //! burn's autodiff path ([`crate::ppo::ppo_update`]) stays the reference: the exactness tests
 //! compare this engine's losses and gradients with it on the same weights and batch, and
@@ -10,7 +11,10 @@
 pub mod loss;
 pub mod matmul;
 pub mod network;
+pub mod step;
 pub mod update;
 
 pub use loss::SegmentLosses;
+pub use network::NativeNet;
+pub use step::StepState;
 pub use update::NativeEngine;

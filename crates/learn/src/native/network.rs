@@ -11,31 +11,32 @@
 //! same angles as in burn.
 
 use crate::native::matmul::{dot, gelu_and_grad, layer_norm, layer_norm_backward, linear, linear_backward, matmul};
-use crate::nets::params::NamedTensor;
+use crate::nets::params::{collect_params, NamedTensor};
+use crate::nets::{Critic, MlpHead, PolicyNet, SequenceEncoder};
 use std::collections::BTreeMap;
 
 /// Where a `Linear`'s weight (`i × o`) and bias start in the flat vector.
 #[derive(Debug, Clone, Copy)]
-struct LinearAt {
-    w: usize,
-    b: usize,
+pub(crate) struct LinearAt {
+    pub(crate) w: usize,
+    pub(crate) b: usize,
 }
 
 /// Where a `LayerNorm`'s γ and β start.
 #[derive(Debug, Clone, Copy)]
-struct NormAt {
-    g: usize,
-    b: usize,
+pub(crate) struct NormAt {
+    pub(crate) g: usize,
+    pub(crate) b: usize,
 }
 
 #[derive(Debug, Clone, Copy)]
-struct BlockAt {
-    norm_attn: NormAt,
-    qkv: LinearAt,
-    out: LinearAt,
-    norm_ff: NormAt,
-    ff_in: LinearAt,
-    ff_out: LinearAt,
+pub(crate) struct BlockAt {
+    pub(crate) norm_attn: NormAt,
+    pub(crate) qkv: LinearAt,
+    pub(crate) out: LinearAt,
+    pub(crate) norm_ff: NormAt,
+    pub(crate) ff_in: LinearAt,
+    pub(crate) ff_out: LinearAt,
 }
 
 /// Sizes of one network.
@@ -154,6 +155,36 @@ impl Layout {
         self.dims
     }
 
+    /// Number of encoder blocks.
+    pub fn n_blocks(&self) -> usize {
+        self.blocks.len()
+    }
+
+    /// Causal band of block `l`.
+    pub fn band(&self, l: usize) -> usize {
+        self.bands[l]
+    }
+
+    pub(crate) fn embed(&self) -> LinearAt {
+        self.embed
+    }
+
+    pub(crate) fn block(&self, l: usize) -> BlockAt {
+        self.blocks[l]
+    }
+
+    pub(crate) fn norm_out(&self) -> NormAt {
+        self.norm_out
+    }
+
+    pub(crate) fn head_hidden(&self) -> LinearAt {
+        self.head_hidden
+    }
+
+    pub(crate) fn head_output(&self) -> LinearAt {
+        self.head_output
+    }
+
     /// `(name, offset, shape)` of every tensor, in layout order.
     pub fn tensors(&self) -> impl Iterator<Item = (&str, usize, &[usize])> {
         self.tensors.iter().map(|(n, at, s)| (n.as_str(), *at, s.as_slice()))
@@ -232,9 +263,9 @@ impl RopeTable {
         RopeTable { cos, sin, pairs }
     }
 
-    #[inline(always)]
     /// Rotates the head-width vector `x` (interleaved pairs) to position `pos`.
-    fn rotate(&self, x: &mut [f32], pos: usize) {
+    #[inline(always)]
+    pub(crate) fn rotate(&self, x: &mut [f32], pos: usize) {
         let (c, s) = (&self.cos[pos * self.pairs..], &self.sin[pos * self.pairs..]);
         for i in 0..self.pairs {
             let (x0, x1) = (x[2 * i], x[2 * i + 1]);
@@ -243,8 +274,8 @@ impl RopeTable {
         }
     }
 
-    #[inline(always)]
     /// The transpose of [`rotate`](Self::rotate), for gradients.
+    #[inline(always)]
     fn rotate_back(&self, g: &[f32], out: &mut [f32], pos: usize) {
         let (c, s) = (&self.cos[pos * self.pairs..], &self.sin[pos * self.pairs..]);
         for i in 0..self.pairs {
@@ -337,6 +368,57 @@ pub struct NativeNet {
 }
 
 impl NativeNet {
+    /// The policy's weights, with its sizes read from the module; `bands` are its layers'.
+    /// Fails when the module has tensors the native layout does not (or the reverse).
+    pub fn of_policy(policy: &PolicyNet, bands: &[usize]) -> Result<Self, String> {
+        let d_output = policy.log_std.val().dims()[0];
+        Self::of(&policy.encoder, &policy.head, d_output, true, collect_params(policy), bands)
+    }
+
+    /// A critic's weights, as [`of_policy`](Self::of_policy).
+    pub fn of_critic(critic: &Critic, bands: &[usize]) -> Result<Self, String> {
+        Self::of(&critic.encoder, &critic.head, 1, false, collect_params(critic), bands)
+    }
+
+    fn of(
+        enc: &SequenceEncoder,
+        head: &MlpHead,
+        d_output: usize,
+        log_std: bool,
+        named: BTreeMap<String, NamedTensor>,
+        bands: &[usize],
+    ) -> Result<Self, String> {
+        let [d_input, d_model] = enc.embed.weight.val().dims();
+        let first = enc.blocks.first().ok_or("an encoder without blocks")?;
+        if enc.blocks.len() != bands.len() {
+            return Err(format!("{} blocks but {} bands", enc.blocks.len(), bands.len()));
+        }
+        let dims = NetDims {
+            d_input,
+            d_model,
+            n_heads: first.attn.n_heads(),
+            d_ff: first.ff_in.weight.val().dims()[1],
+            head_hidden: head.hidden.weight.val().dims()[1],
+            d_output,
+            log_std,
+        };
+        let layout = Layout::new(dims, bands);
+        let params = layout.flatten(&named)?;
+        let freq = enc
+            .rope
+            .freq_complex
+            .to_data()
+            .convert::<f32>()
+            .try_to_vec::<f32>()
+            .map_err(|e| format!("rope table: {e:?}"))?;
+        Ok(NativeNet { layout, params, rope: RopeTable::from_burn(&freq, d_model / dims.n_heads) })
+    }
+
+    /// Positions the RoPE table covers (the longest pass).
+    pub fn max_positions(&self) -> usize {
+        self.rope.cos.len() / self.rope.pairs.max(1)
+    }
+
     /// Outputs at positions `first..s` of a pass over the `s × d_input` observations `x`
     /// (row-major `(s − first) × d_output`); `tape` keeps what [`backward`](Self::backward)
     /// needs.

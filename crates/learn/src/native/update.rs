@@ -2,11 +2,9 @@
 //! shuffles, same losses, same clipping and Adam, with the three networks as flat vectors.
 
 use crate::agent::{inference_device, Agent};
-use crate::native::loss::{actor_loss, value_loss, ActorTargets, SegmentLosses};
-use crate::native::network::{Layout, NativeNet, NetDims, RopeTable, Tape};
+use crate::native::loss::{actor_loss, log_prob, value_loss, ActorTargets, SegmentLosses};
+use crate::native::network::{Layout, NativeNet, NetDims, Tape};
 use crate::net_config::NetworkConfig;
-use crate::nets::params::collect_params;
-use crate::nets::SequenceEncoder;
 use crate::optim::{clip_factor, Adam, AdamConfig};
 use crate::ppo::loss::{approx_kl, clip_fraction};
 use crate::ppo::{plan_segments, EpisodeBatch, Optimizers, UpdateSettings, UpdateStats};
@@ -118,9 +116,10 @@ struct WorkerReport {
 pub struct NativeEngine {
     policy_layout: Layout,
     critic_layout: Layout,
-    head_dim: usize,
+    bands: Vec<usize>,
     threads: usize,
     workers: Option<[Worker; 3]>,
+    eval_tape: Tape,
 }
 
 /// Which of the three networks a segment pass computes.
@@ -148,9 +147,10 @@ impl NativeEngine {
         NativeEngine {
             policy_layout: Layout::new(dims(ACT_DIM, true), &bands),
             critic_layout: Layout::new(dims(1, false), &bands),
-            head_dim: cfg.d_model / cfg.n_heads,
+            bands,
             threads: threads.max(1),
             workers: None,
+            eval_tape: Tape::default(),
         }
     }
 
@@ -162,27 +162,49 @@ impl NativeEngine {
     /// Whether `agent`'s networks have exactly the tensors of this engine's layouts; the error
     /// says which tensor does not fit.
     pub fn check(&self, agent: &Agent) -> Result<(), String> {
-        self.policy_layout.flatten(&collect_params(&agent.policy))?;
-        self.critic_layout.flatten(&collect_params(&agent.reward_critic))?;
-        self.critic_layout.flatten(&collect_params(&agent.cost_critic))?;
+        for (net, layout) in [
+            (NativeNet::of_policy(&agent.policy, &self.bands)?, &self.policy_layout),
+            (NativeNet::of_critic(&agent.reward_critic, &self.bands)?, &self.critic_layout),
+            (NativeNet::of_critic(&agent.cost_critic, &self.bands)?, &self.critic_layout),
+        ] {
+            if net.layout.dims() != layout.dims() {
+                return Err(format!(
+                    "network sizes {:?} differ from the configured {:?}",
+                    net.layout.dims(),
+                    layout.dims()
+                ));
+            }
+        }
         Ok(())
     }
 
-    fn net(
-        &self,
-        layout: &Layout,
-        named: &BTreeMap<String, crate::nets::NamedTensor>,
-        enc: &SequenceEncoder,
-    ) -> Result<NativeNet, String> {
-        let params = layout.flatten(named)?;
-        let freq = enc
-            .rope
-            .freq_complex
-            .to_data()
-            .convert::<f32>()
-            .try_to_vec::<f32>()
-            .map_err(|e| format!("rope table: {e:?}"))?;
-        Ok(NativeNet { layout: layout.clone(), params, rope: RopeTable::from_burn(&freq, self.head_dim) })
+    /// `log π(a_t | window_t)` for `t < T` and both critics' values for `t ≤ T`, from one
+    /// pass of each network over the `T + 1` normalised observations: what the update needs
+    /// before it starts (the forward-only counterpart of the trainer's burn pass).
+    pub fn evaluate(
+        &mut self,
+        agent: &Agent,
+        observations: &[f32],
+        actions: &[f32],
+        t_len: usize,
+    ) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), String> {
+        let s = t_len + 1;
+        let policy = NativeNet::of_policy(&agent.policy, &self.bands)?;
+        if s > policy.max_positions() {
+            return Err(format!("an episode of {s} observations is longer than network.max_seq_len"));
+        }
+        let tape = &mut self.eval_tape;
+        let mean = policy.forward(observations, s, 0, tape)[..t_len * ACT_DIM].to_vec();
+        let ls = policy.layout.log_std().unwrap_or(0);
+        let mut z = vec![0.0; mean.len()];
+        let logp = log_prob(&mean, &policy.params[ls..ls + ACT_DIM], actions, &mut z);
+        let mut values = |critic: &crate::nets::Critic| -> Result<Vec<f64>, String> {
+            let net = NativeNet::of_critic(critic, &self.bands)?;
+            Ok(net.forward(observations, s, 0, tape).iter().map(|&v| f64::from(v)).collect())
+        };
+        let vr = values(&agent.reward_critic)?;
+        let vc = values(&agent.cost_critic)?;
+        Ok((logp.into_iter().map(f64::from).collect(), vr, vc))
     }
 
     /// Loads the agent's weights and the optimisers' moments into the workers.
@@ -195,9 +217,9 @@ impl NativeEngine {
             };
             Worker { grad: vec![0.0; layout.len()], adam: FlatAdam::from_adam(adam, layout), net, tape, d_out }
         };
-        let p = self.net(&self.policy_layout, &collect_params(&agent.policy), &agent.policy.encoder)?;
-        let r = self.net(&self.critic_layout, &collect_params(&agent.reward_critic), &agent.reward_critic.encoder)?;
-        let c = self.net(&self.critic_layout, &collect_params(&agent.cost_critic), &agent.cost_critic.encoder)?;
+        let p = NativeNet::of_policy(&agent.policy, &self.bands)?;
+        let r = NativeNet::of_critic(&agent.reward_critic, &self.bands)?;
+        let c = NativeNet::of_critic(&agent.cost_critic, &self.bands)?;
         let (pl, cl) = (self.policy_layout.clone(), self.critic_layout.clone());
         self.workers = Some([
             make(0, &pl, p, &opt.policy),

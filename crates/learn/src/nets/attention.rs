@@ -53,6 +53,11 @@ pub struct RopeAttention {
 }
 
 impl RopeAttention {
+    /// Number of heads.
+    pub fn n_heads(&self) -> usize {
+        self.n_heads
+    }
+
     /// Attends from the positions `q_start..S` of `x` to all positions of `x`.
     ///
     /// # Shapes

@@ -306,7 +306,12 @@ impl Trainer {
         // 4. Values and old log-probabilities in one pass per network.
         let obs_norm = self.normalizer.normalize_all(&self.buffer.observations);
         let actions: Vec<f32> = self.buffer.actions.iter().flat_map(|a| a.iter().map(|&x| x as f32)).collect();
-        let (logp_old, values_r, values_c) = self.evaluate_episode(&obs_norm, &actions, t_len);
+        let (logp_old, values_r, values_c) = match self.native.as_mut() {
+            Some(engine) => engine
+                .evaluate(&self.agent, &obs_norm, &actions, t_len)
+                .map_err(|reason| LearnError::InvalidConfig { field: "update_engine", reason })?,
+            None => self.evaluate_episode(&obs_norm, &actions, t_len),
+        };
         if !(logp_old.iter().chain(&values_r).chain(&values_c).all(|v| v.is_finite())) {
             return Err(LearnError::NonFinite { what: "log-probability or value", episode: k });
         }
