@@ -68,6 +68,11 @@ pub struct TrainArgs {
     /// Hide the progress bar.
     #[arg(long)]
     pub no_progress: bool,
+    /// Threads for each PPO update: the native engine runs the policy and the two critics side
+    /// by side (at most 3 are used). Results are the same for any value. 0: one per core, up
+    /// to 3.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
 }
 
 /// A training run in progress: its directory, env, trainer and logs.
@@ -83,10 +88,17 @@ pub struct Session {
 impl Session {
     /// Starts the run `args` describes, or continues `args.resume`.
     pub fn open(args: &TrainArgs) -> Result<Self> {
-        match &args.resume {
-            Some(root) => resume(root, args.rig.as_deref()),
-            None => start(args),
-        }
+        let mut s = match &args.resume {
+            Some(root) => resume(root, args.rig.as_deref())?,
+            None => start(args)?,
+        };
+        let threads = match args.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()).min(3),
+            n => n,
+        };
+        s.trainer.set_update_threads(threads);
+        tracing::debug!(engine = s.trainer.update_engine(), threads, "PPO updates");
+        Ok(s)
     }
 
     /// Episodes completed so far.
@@ -251,6 +263,7 @@ pub fn write_curve(progress: &ProgressLog, cost_limit: f64, path: &std::path::Pa
 /// Runs the command.
 pub fn run(args: &TrainArgs) -> Result<()> {
     let mut s = Session::open(args)?;
+    tracing::info!("PPO updates on the {} engine", s.trainer.update_engine());
     let bar = if args.no_progress { ProgressBar::hidden() } else { ProgressBar::new(s.episodes()) };
     bar.set_style(
         ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {pos}/{len} episodes {msg}")

@@ -1,7 +1,7 @@
 //! The policy and critics without an autodiff engine: hand-written forward and backward passes
 //! ([`network`]), the losses differentiated by hand ([`loss`]), the PPO update loop on flat
 //! parameter vectors ([`update`]) and incremental control-step inference ([`step`]), on the
-//! `gemm` kernels ([`matmul`]).
+//! `gemm` kernels ([`kernels`]).
 //!
 //! burn's autodiff path ([`crate::ppo::ppo_update`]) stays the reference: the exactness tests
 //! compare this engine's losses and gradients with it on the same weights and batch, and
@@ -9,7 +9,7 @@
 //! keep, is in `docs/decisions.md` ("The native update engine").
 
 pub mod loss;
-pub mod matmul;
+pub mod kernels;
 pub mod network;
 pub mod step;
 pub mod update;

@@ -10,7 +10,7 @@
 //! discards the context afterwards. Positions keep their index in the pass, so RoPE sees the
 //! same angles as in burn.
 
-use crate::native::matmul::{dot, gelu_and_grad, layer_norm, layer_norm_backward, linear, linear_backward, matmul};
+use crate::native::kernels::{dot, gelu_rows, layer_norm, layer_norm_backward, linear, linear_backward, matmul};
 use crate::nets::params::{collect_params, NamedTensor};
 use crate::nets::{Critic, MlpHead, PolicyNet, SequenceEncoder};
 use std::collections::BTreeMap;
@@ -573,9 +573,7 @@ impl NativeNet {
         linear(fit(&mut t.ff_pre, nq * d_ff), &t.h2, &p[blk.ff_in.w..], &p[blk.ff_in.b..], nq, d, d_ff);
         let act = fit(&mut t.ff_act, nq * d_ff);
         let dact = fit(&mut t.ff_dact, nq * d_ff);
-        for ((y, dy), &x) in act.iter_mut().zip(dact.iter_mut()).zip(&t.ff_pre) {
-            (*y, *dy) = gelu_and_grad(x);
-        }
+        gelu_rows(&t.ff_pre, act, dact);
         // x_out = x_mid + ff_out(act): accumulate onto x_mid with the bias added first.
         let fo = blk.ff_out;
         for row in x_mid.chunks_exact_mut(d) {

@@ -4,7 +4,7 @@
 //! `0..n` and the query to `n − 1`, the offsets the banded pass has, so the output equals the
 //! pass over the window ending at this observation.
 
-use crate::native::matmul::{dot, gelu_and_grad, layer_norm, linear};
+use crate::native::kernels::{dot, gelu, layer_norm, linear};
 use crate::native::network::{NativeNet, NetDims};
 
 /// Keys (unrotated) and values of one block's last inputs, oldest first.
@@ -113,7 +113,7 @@ impl NativeNet {
             layer_norm(fit(h, d), fit(xhat, d), rstd, x, &p[nf.g..nf.g + d], &p[nf.b..nf.b + d], d);
             linear(fit(ff, d_ff), h, &p[blk.ff_in.w..], &p[blk.ff_in.b..], 1, d, d_ff);
             for v in ff.iter_mut() {
-                *v = gelu_and_grad(*v).0;
+                *v = gelu(*v);
             }
             linear(fit(tmp, d), ff, &p[blk.ff_out.w..], &p[blk.ff_out.b..], 1, d_ff, d);
             for (xv, &t) in x.iter_mut().zip(tmp.iter()) {

@@ -468,7 +468,7 @@ fn select_engine(cfg: &PpoConfig, agent: &Agent) -> Result<Option<NativeEngine>>
     let engine = NativeEngine::new(&cfg.network, 1);
     match engine.check(agent) {
         Ok(()) => {
-            tracing::info!("PPO update engine: native (hand-written forward and backward passes)");
+            tracing::debug!("PPO update engine: native (hand-written forward and backward passes)");
             Ok(Some(engine))
         }
         Err(reason) if cfg.update_engine == UpdateEngine::Native => {

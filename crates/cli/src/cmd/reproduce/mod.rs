@@ -171,6 +171,8 @@ fn train_args(p: &Profile, l: &Layout, preset: Preset, seed: u64) -> TrainArgs {
         resume,
         no_progress: true,
         rig: None,
+        // One run per core: the runs, not the networks of one update, share the cores.
+        threads: 1,
     }
 }
 
