@@ -117,7 +117,7 @@ fn main() {
         let start = Instant::now();
         let (a, st) = match engine.as_str() {
             "burn" => ppo_update(agent.clone(), &mut opt, &b, &s, &mut masks, &mut rng),
-            _ => native.update(agent.clone(), &mut opt, &b, &s, &mut rng).unwrap_or_else(|(_, e)| panic!("{e}")),
+            _ => native.update(agent.clone(), &mut opt, &b, &s, &mut rng).unwrap_or_else(|e| panic!("{e}")),
         };
         let elapsed = start.elapsed().as_secs_f64() * 1e3;
         agent = a;

@@ -21,7 +21,7 @@ use safeswim_core::{Observation, ACT_DIM, OBS_DIM};
 /// Which implementation runs the steps, with its episode state.
 #[derive(Debug)]
 enum StepEngine {
-    Native { net: Box<NativeNet>, state: StepState },
+    Native { net: Box<NativeNet>, state: Box<StepState> },
     Burn { policy: Box<PolicyNet>, cache: StepCache, bands: Vec<usize>, device: Device },
 }
 
@@ -40,7 +40,7 @@ impl PolicyRunner {
     /// causal `bands` (see [`crate::net_config::NetworkConfig::bands`]).
     pub fn new(policy: &PolicyNet, normalizer: ObsNormalizer, bands: Vec<usize>) -> Self {
         let engine = match NativeNet::of_policy(policy, &bands) {
-            Ok(net) => StepEngine::Native { net: Box::new(net), state: StepState::default() },
+            Ok(net) => StepEngine::Native { net: Box::new(net), state: Box::default() },
             Err(reason) => {
                 tracing::debug!("policy steps on burn: the native layout does not fit ({reason})");
                 Self::burn_engine(policy, bands)

@@ -231,7 +231,8 @@ fn the_native_episode_pass_equals_burns() {
     let agent = Agent::new(&cfg.network, 31, &training_device());
     let batch = episode(&agent, &cfg, 30, 32);
     let mut engine = NativeEngine::new(&cfg.network, 1);
-    let (logp, vr, _) = engine.evaluate(&agent, &batch.observations, &batch.actions, T).unwrap();
+    let pass = engine.evaluate(&agent, &batch.observations, &batch.actions, T).unwrap();
+    let (logp, vr) = (pass.logp, pass.values_r);
     let dev = training_device();
     let mut masks = MaskCache::new(cfg.network.bands(), &dev);
     let x = Tensor::<3>::from_data(TensorData::new(batch.observations.clone(), [1, T + 1, OBS_DIM]), &dev);

@@ -6,7 +6,7 @@ mod common;
 
 use common::{demonstrations, Oscillator};
 use safeswim_learn::checkpoint;
-use safeswim_learn::config::{CostHandling, PpoConfig, StepClip};
+use safeswim_learn::config::{CostHandling, PpoConfig, StepClip, UpdateEngine};
 use safeswim_learn::eval::{evaluate, inference_episode};
 use safeswim_learn::imitation::imitate;
 use safeswim_learn::log::EpisodeLog;
@@ -137,11 +137,11 @@ fn same_seed_same_numbers_and_another_seed_other_numbers() {
     assert_ne!(a, c);
 }
 
-#[test]
-fn resumed_run_equals_the_uninterrupted_run_bit_for_bit() {
+/// Trains 4 episodes straight, and 2 + 2 with a checkpoint and a resume in between, on `engine`.
+fn resume_equals_the_uninterrupted_run(engine: UpdateEngine) {
     let dir = tempfile::tempdir().unwrap();
     let (full_ckpt, half_ckpt) = (dir.path().join("full.safetensors"), dir.path().join("half.safetensors"));
-    let cfg = small_config(3);
+    let cfg = PpoConfig { update_engine: engine, ..small_config(3) };
 
     let mut full = trainer(cfg.clone());
     let mut env = Oscillator::new(STEPS);
@@ -155,6 +155,8 @@ fn resumed_run_equals_the_uninterrupted_run_bit_for_bit() {
     drop(first);
     let mut resumed = Trainer::resume(&half_ckpt).unwrap();
     assert_eq!(resumed.episode(), 2);
+    let want = if engine == UpdateEngine::Burn { "burn" } else { "native" };
+    assert_eq!((full.update_engine(), resumed.update_engine()), (want, want));
     let mut env = Oscillator::new(STEPS);
     logs_resumed.extend(run(&mut resumed, &mut env, 2));
     assert_eq!(logs_full, logs_resumed);
@@ -164,6 +166,16 @@ fn resumed_run_equals_the_uninterrupted_run_bit_for_bit() {
     let b = checkpoint::read(&half_ckpt).unwrap();
     assert_eq!(a.tensors, b.tensors, "weights or optimiser moments differ");
     assert_eq!(a.state, b.state, "PID, RNG, normaliser or counters differ");
+}
+
+#[test]
+fn resumed_run_equals_the_uninterrupted_run_bit_for_bit() {
+    resume_equals_the_uninterrupted_run(UpdateEngine::Native);
+}
+
+#[test]
+fn resume_is_bit_exact_on_the_burn_engine_too() {
+    resume_equals_the_uninterrupted_run(UpdateEngine::Burn);
 }
 
 /// The periodic evaluation is the mean-action episode of the policy just updated, on its own

@@ -216,6 +216,8 @@ const INV_SQRT_2PI: f32 = 0.398_942_3;
 /// libm below). Unlike a libm call it has no branches or table lookups, so a loop of it
 /// vectorises.
 #[inline(always)]
+// The coefficients as published, although f32 holds fewer digits.
+#[allow(clippy::excessive_precision)]
 pub fn erf(x: f32) -> f32 {
     const A: [f32; 7] = [
         -2.726_142_2e-10,

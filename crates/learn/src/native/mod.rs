@@ -8,8 +8,8 @@
 //! `update_engine = "burn"` selects it. Why a hand-written pass at all, and what it costs to
 //! keep, is in `docs/decisions.md` ("The native update engine").
 
-pub mod loss;
 pub mod kernels;
+pub mod loss;
 pub mod network;
 pub mod step;
 pub mod update;
@@ -17,4 +17,4 @@ pub mod update;
 pub use loss::SegmentLosses;
 pub use network::NativeNet;
 pub use step::StepState;
-pub use update::NativeEngine;
+pub use update::{EpisodePass, NativeEngine};

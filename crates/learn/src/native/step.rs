@@ -89,17 +89,17 @@ impl NativeNet {
             for hh_ in 0..heads {
                 let qv = &q[hh_ * hd..(hh_ + 1) * hd];
                 let mut max = f32::NEG_INFINITY;
-                for j in 0..n {
-                    sc[j] = dot(qv, &k[j * d + hh_ * hd..j * d + (hh_ + 1) * hd]) * scale;
-                    max = max.max(sc[j]);
+                for (j, v) in sc.iter_mut().enumerate() {
+                    *v = dot(qv, &k[j * d + hh_ * hd..j * d + (hh_ + 1) * hd]) * scale;
+                    max = max.max(*v);
                 }
                 let mut sum = 0.0;
                 for v in sc.iter_mut() {
                     *v = (*v - max).exp();
                     sum += *v;
                 }
-                for j in 0..n {
-                    let w = sc[j] / sum;
+                for (j, &e) in sc.iter().enumerate() {
+                    let w = e / sum;
                     for (cc, &v) in ctx[hh_ * hd..(hh_ + 1) * hd].iter_mut().zip(&c.values[j * d + hh_ * hd..]) {
                         *cc += w * v;
                     }

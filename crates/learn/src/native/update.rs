@@ -90,6 +90,17 @@ impl FlatAdam {
     }
 }
 
+/// What the pass over an episode gives the update.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodePass {
+    /// `log π(a_t | window_t)`, `t < T`.
+    pub logp: Vec<f64>,
+    /// Reward-critic values, `t ≤ T`.
+    pub values_r: Vec<f64>,
+    /// Cost-critic values, `t ≤ T`.
+    pub values_c: Vec<f64>,
+}
+
 /// One network with everything its part of a segment needs.
 #[derive(Debug, Clone)]
 struct Worker {
@@ -187,7 +198,7 @@ impl NativeEngine {
         observations: &[f32],
         actions: &[f32],
         t_len: usize,
-    ) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), String> {
+    ) -> Result<EpisodePass, String> {
         let s = t_len + 1;
         let policy = NativeNet::of_policy(&agent.policy, &self.bands)?;
         if s > policy.max_positions() {
@@ -204,7 +215,7 @@ impl NativeEngine {
         };
         let vr = values(&agent.reward_critic)?;
         let vc = values(&agent.cost_critic)?;
-        Ok((logp.into_iter().map(f64::from).collect(), vr, vc))
+        Ok(EpisodePass { logp: logp.into_iter().map(f64::from).collect(), values_r: vr, values_c: vc })
     }
 
     /// Loads the agent's weights and the optimisers' moments into the workers.
@@ -244,8 +255,8 @@ impl NativeEngine {
         Ok(agent)
     }
 
-    /// The update of [`crate::ppo::ppo_update`], computed by the hand-written passes. The
-    /// error (a weight layout that does not fit) leaves `agent` and `opt` as they were.
+    /// The update of [`crate::ppo::ppo_update`], computed by the hand-written passes. On an
+    /// error (weights that do not fit the layout) `opt` is left as it was.
     pub fn update(
         &mut self,
         agent: Agent,
@@ -253,14 +264,12 @@ impl NativeEngine {
         batch: &EpisodeBatch,
         s: &UpdateSettings,
         rng: &mut ChaCha8Rng,
-    ) -> Result<(Agent, UpdateStats), (Agent, String)> {
+    ) -> Result<(Agent, UpdateStats), String> {
         let mut stats = UpdateStats::default();
         if batch.is_empty() {
             return Ok((agent, stats));
         }
-        if let Err(e) = self.load(&agent, opt) {
-            return Err((agent, e));
-        }
+        self.load(&agent, opt)?;
         let mut segments = plan_segments(batch.len(), batch.period, s.minibatch_steps);
         let (mut n_clip, mut n_steps) = (0.0, 0.0);
         for _ in 0..s.epochs {
@@ -287,10 +296,7 @@ impl NativeEngine {
             }
         }
         stats.finish(n_clip, n_steps);
-        match self.store(agent.clone(), opt) {
-            Ok(a) => Ok((a, stats)),
-            Err(e) => Err((agent, e)),
-        }
+        Ok((self.store(agent, opt)?, stats))
     }
 
     /// Losses and gradients of one segment at the current weights, without a step: what the

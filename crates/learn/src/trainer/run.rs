@@ -307,9 +307,12 @@ impl Trainer {
         let obs_norm = self.normalizer.normalize_all(&self.buffer.observations);
         let actions: Vec<f32> = self.buffer.actions.iter().flat_map(|a| a.iter().map(|&x| x as f32)).collect();
         let (logp_old, values_r, values_c) = match self.native.as_mut() {
-            Some(engine) => engine
-                .evaluate(&self.agent, &obs_norm, &actions, t_len)
-                .map_err(|reason| LearnError::InvalidConfig { field: "update_engine", reason })?,
+            Some(engine) => {
+                let pass = engine
+                    .evaluate(&self.agent, &obs_norm, &actions, t_len)
+                    .map_err(|reason| LearnError::InvalidConfig { field: "update_engine", reason })?;
+                (pass.logp, pass.values_r, pass.values_c)
+            }
             None => self.evaluate_episode(&obs_norm, &actions, t_len),
         };
         if !(logp_old.iter().chain(&values_r).chain(&values_c).all(|v| v.is_finite())) {
@@ -357,7 +360,7 @@ impl Trainer {
         let (agent, stats) = match self.native.as_mut() {
             Some(engine) => match engine.update(agent, &mut self.opt, &batch, &settings, &mut self.rng_shuffle) {
                 Ok(done) => done,
-                Err((_, reason)) => return Err(LearnError::InvalidConfig { field: "update_engine", reason }),
+                Err(reason) => return Err(LearnError::InvalidConfig { field: "update_engine", reason }),
             },
             None => ppo_update(agent, &mut self.opt, &batch, &settings, &mut self.masks_train, &mut self.rng_shuffle),
         };
