@@ -3,12 +3,14 @@
 //! - `policy/mean_action_window32`: one control step of single-window inference (window full,
 //!   32 observations), what the 20 Hz loop pays per step; p50 and p99 over 5000 calls are
 //!   printed first, since criterion reports means and medians only;
-//! - `ppo/update_360_steps`: one PPO update on a 360-step episode with the default settings
-//!   (10 epochs, cycle-aligned minibatches of ≈60 steps, three networks);
+//! - `ppo/update_360_steps` and `ppo/update_360_steps_native`: one PPO update on a 360-step
+//!   episode with the default settings (10 epochs, cycle-aligned minibatches of ≈60 steps, three
+//!   networks), on burn's autodiff and on the native engine;
 //! - `ppo/evaluate_episode_361`: the no-grad banded pass of the three networks over a whole
 //!   episode that precedes each update (values and old log-probabilities).
 //!
-//! Run: `CARGO_TARGET_DIR=/work/target-learn cargo bench -p safeswim-learn --bench learn`
+//! Run: `cargo bench --workspace --bench learn`. The comparison with PyTorch is
+//! `crates/learn/bench/compare.sh` (on `benches/update_compare.rs`).
 
 use criterion::{criterion_group, Criterion};
 use rand::{Rng, SeedableRng};
@@ -16,6 +18,7 @@ use rand_chacha::ChaCha8Rng;
 use safeswim_core::{JointPair, JointState, Observation, Wrench, ACT_DIM, OBS_DIM};
 use safeswim_learn::agent::{inference_device, training_device, Agent};
 use safeswim_learn::config::PpoConfig;
+use safeswim_learn::native::NativeEngine;
 use safeswim_learn::nets::MaskCache;
 use safeswim_learn::normalize::{NormalizerMode, ObsNormalizer};
 use safeswim_learn::optim::Adam;
@@ -79,18 +82,7 @@ fn batch(rng: &mut ChaCha8Rng) -> EpisodeBatch {
 }
 
 fn settings(cfg: &PpoConfig) -> UpdateSettings {
-    UpdateSettings {
-        window: cfg.network.window,
-        epochs: cfg.epochs,
-        minibatch_steps: cfg.minibatch_steps,
-        clip_eps: cfg.clip_eps,
-        cycle: Some((cfg.cycle_eps, cfg.cycle_alpha)),
-        entropy_coef: 0.0,
-        target_kl: None,
-        actor_lr: cfg.actor_lr,
-        critic_lr: cfg.critic_lr,
-        max_grad_norm: cfg.max_grad_norm,
-    }
+    UpdateSettings { target_kl: None, ..UpdateSettings::from_config(cfg) }
 }
 
 fn benches(c: &mut Criterion) {
@@ -120,6 +112,14 @@ fn benches(c: &mut Criterion) {
     g.bench_function("update_360_steps", |bch| {
         bch.iter(|| {
             let (a, stats) = ppo_update(agent.clone(), &mut opt, &b, &s, &mut masks, &mut rng);
+            agent = a;
+            black_box(stats)
+        })
+    });
+    let mut native = NativeEngine::new(&cfg.network, 1);
+    g.bench_function("update_360_steps_native", |bch| {
+        bch.iter(|| {
+            let (a, stats) = native.update(agent.clone(), &mut opt, &b, &s, &mut rng).expect("native engine fits");
             agent = a;
             black_box(stats)
         })
