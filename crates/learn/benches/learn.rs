@@ -15,16 +15,19 @@
 use criterion::{criterion_group, Criterion};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use safeswim_core::{JointPair, JointState, Observation, Wrench, ACT_DIM, OBS_DIM};
+use safeswim_core::{JointPair, JointState, Observation, Wrench, OBS_DIM};
 use safeswim_learn::agent::{inference_device, training_device, Agent};
 use safeswim_learn::config::PpoConfig;
 use safeswim_learn::native::NativeEngine;
 use safeswim_learn::nets::MaskCache;
 use safeswim_learn::normalize::{NormalizerMode, ObsNormalizer};
 use safeswim_learn::optim::Adam;
-use safeswim_learn::ppo::{ppo_update, EpisodeBatch, Optimizers, UpdateSettings};
+use safeswim_learn::ppo::{ppo_update, Optimizers, UpdateSettings};
 use safeswim_learn::runner::PolicyRunner;
 use std::hint::black_box;
+
+mod common;
+use common::batch;
 use std::time::Instant;
 
 fn observation(rng: &mut ChaCha8Rng) -> Observation {
@@ -64,21 +67,6 @@ fn percentiles() {
         p(0.99),
         p(1.0)
     );
-}
-
-fn batch(rng: &mut ChaCha8Rng) -> EpisodeBatch {
-    let t = 360;
-    let mut r = |s: f64| rng.random_range(-s..s);
-    EpisodeBatch {
-        observations: (0..(t + 1) * OBS_DIM).map(|_| r(1.0) as f32).collect(),
-        actions: (0..t * ACT_DIM).map(|_| r(0.5) as f32).collect(),
-        logp_old: (0..t).map(|_| 1.0 + r(0.1)).collect(),
-        advantages: (0..t).map(|_| r(1.0)).collect(),
-        upper: vec![1.2; t],
-        returns_r: (0..t).map(|_| 10.0 + r(1.0)).collect(),
-        returns_c: (0..t).map(|_| 20.0 + r(1.0)).collect(),
-        period: 40,
-    }
 }
 
 fn settings(cfg: &PpoConfig) -> UpdateSettings {

@@ -60,35 +60,12 @@ fn full_width_bands_in_every_layer_do_not_match_windows() {
     assert!(worst > 1e-3, "expected a visible mismatch, got {worst}");
 }
 
-struct GradsByPath<'a> {
-    grads: &'a burn::optim::GradientsParams,
-    path: Vec<String>,
-    out: std::collections::BTreeMap<String, Vec<f32>>,
-}
-
-impl burn::module::ModuleVisitor for GradsByPath<'_> {
-    fn enter_module(&mut self, name: &str, _: &str) {
-        self.path.push(name.to_string());
-    }
-    fn exit_module(&mut self, _: &str, _: &str) {
-        self.path.pop();
-    }
-    fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {
-        if let Some(g) = self.grads.get::<D>(param.id) {
-            self.out.insert(self.path.join("."), g.into_data().convert::<f32>().try_to_vec::<f32>().unwrap());
-        }
-    }
-}
-
 fn grads_by_path(
     net: &safeswim_learn::nets::PolicyNet,
     loss: Tensor<1>,
 ) -> std::collections::BTreeMap<String, Vec<f32>> {
-    use burn::module::Module;
     let grads = burn::optim::GradientsParams::from_grads(loss.backward(), net);
-    let mut v = GradsByPath { grads: &grads, path: Vec::new(), out: Default::default() };
-    net.visit(&mut v);
-    v.out
+    safeswim_learn::nets::collect_grads(net, &grads).into_iter().map(|(k, t)| (k, t.data)).collect()
 }
 
 /// Gradients of a weighted sum of all outputs: one sequence pass vs. the sum of single windows.

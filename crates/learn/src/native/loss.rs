@@ -3,21 +3,7 @@
 //! [`crate::nets::PolicyNet::log_prob`], differentiated by hand.
 
 use crate::nets::policy::LN_2PI;
-
-/// Loss values of one segment (the terms of [`crate::ppo::UpdateStats`]).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct SegmentLosses {
-    /// `α L_step + (1 − α) L_cyc − c_H·H` (just `L_step − c_H·H` without a whole cycle).
-    pub actor: f64,
-    /// Step surrogate.
-    pub step: f64,
-    /// Cycle surrogate, when the segment holds a whole cycle and the loss is on.
-    pub cycle: Option<f64>,
-    /// Reward-critic MSE.
-    pub vr: f64,
-    /// Cost-critic MSE.
-    pub vc: f64,
-}
+use crate::ppo::sign;
 
 /// The actor's part of a segment: its inputs, borrowed from the episode.
 #[derive(Debug, Clone, Copy)]
@@ -155,14 +141,4 @@ pub fn value_loss(value: &[f32], returns: &[f64], d_value: &mut [f32]) -> f64 {
         d_value[i] = 2.0 * e / n as f32;
     }
     l / n as f64
-}
-
-fn sign(a: f64) -> f64 {
-    if a > 0.0 {
-        1.0
-    } else if a < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
 }

@@ -14,7 +14,6 @@ pub mod network;
 pub mod step;
 pub mod update;
 
-pub use loss::SegmentLosses;
 pub use network::NativeNet;
 pub use step::StepState;
 pub use update::{EpisodePass, NativeEngine};

@@ -2,12 +2,11 @@
 //! shuffles, same losses, same clipping and Adam, with the three networks as flat vectors.
 
 use crate::agent::{inference_device, Agent};
-use crate::native::loss::{actor_loss, log_prob, value_loss, ActorTargets, SegmentLosses};
+use crate::native::loss::{actor_loss, log_prob, value_loss, ActorTargets};
 use crate::native::network::{Layout, NativeNet, NetDims, Tape};
 use crate::net_config::NetworkConfig;
 use crate::optim::{clip_factor, Adam, AdamConfig};
-use crate::ppo::loss::{approx_kl, clip_fraction};
-use crate::ppo::{plan_segments, EpisodeBatch, Optimizers, UpdateSettings, UpdateStats};
+use crate::ppo::{plan_segments, EpisodeBatch, Optimizers, SegmentLosses, StatsTally, UpdateSettings, UpdateStats};
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use safeswim_core::{ACT_DIM, OBS_DIM};
@@ -265,38 +264,23 @@ impl NativeEngine {
         s: &UpdateSettings,
         rng: &mut ChaCha8Rng,
     ) -> Result<(Agent, UpdateStats), String> {
-        let mut stats = UpdateStats::default();
         if batch.is_empty() {
-            return Ok((agent, stats));
+            return Ok((agent, UpdateStats::default()));
         }
         self.load(&agent, opt)?;
         let mut segments = plan_segments(batch.len(), batch.period, s.minibatch_steps);
-        let (mut n_clip, mut n_steps) = (0.0, 0.0);
+        let mut tally = StatsTally::default();
         for _ in 0..s.epochs {
             segments.shuffle(rng);
-            let mut kl_sum = 0.0;
             for seg in &segments {
                 let (losses, log_ratio, norm_pi) = self.train_segment(batch, seg.clone(), s, true);
-                let ratio: Vec<f64> = log_ratio.iter().map(|l| l.exp()).collect();
-                n_clip += clip_fraction(&ratio, s.clip_eps, &batch.upper[seg.clone()]) * seg.len() as f64;
-                n_steps += seg.len() as f64;
-                kl_sum += approx_kl(&log_ratio);
-                stats.loss_actor += losses.actor;
-                stats.loss_step += losses.step;
-                stats.loss_cycle += losses.cycle.unwrap_or(0.0);
-                stats.loss_vr += losses.vr;
-                stats.loss_vc += losses.vc;
-                stats.grad_norm_actor += norm_pi;
-                stats.minibatches += 1;
+                tally.segment(&losses, norm_pi, &log_ratio, &batch.upper[seg.clone()], s.clip_eps);
             }
-            stats.epochs += 1;
-            stats.approx_kl = kl_sum / segments.len() as f64;
-            if s.target_kl.is_some_and(|k| stats.approx_kl > k) {
+            if tally.end_epoch(s.target_kl) {
                 break;
             }
         }
-        stats.finish(n_clip, n_steps);
-        Ok((self.store(agent, opt)?, stats))
+        Ok((self.store(agent, opt)?, tally.finish()))
     }
 
     /// Losses and gradients of one segment at the current weights, without a step: what the

@@ -15,5 +15,5 @@ pub use critic::{Critic, CriticConfig};
 pub use encoder::{EncoderBlock, EncoderConfig, SequenceEncoder, StepCache};
 pub use head::{MlpHead, MlpHeadConfig};
 pub use mask::{band_mask, layer_bands, receptive_field, MaskCache};
-pub use params::{collect_params, load_params, NamedTensor};
+pub use params::{collect_grads, collect_params, load_params, NamedTensor};
 pub use policy::{PolicyNet, PolicyNetConfig};

@@ -5,36 +5,17 @@
 //! keeps its direction. burn's built-in `GradientClipping::Norm` clips each tensor separately,
 //! which changes the direction; hence this module.
 
-use crate::nets::params::PathStack;
-use burn::module::{Module, ModuleVisitor, Param};
+use crate::nets::collect_grads;
+use burn::module::Module;
 use burn::optim::GradientsParams;
-use burn::tensor::Tensor;
-
-struct SquaredNorm<'a> {
-    grads: &'a GradientsParams,
-    sum: f64,
-    path: PathStack,
-}
-
-impl ModuleVisitor for SquaredNorm<'_> {
-    fn enter_module(&mut self, name: &str, _: &str) {
-        self.path.push(name);
-    }
-    fn exit_module(&mut self, _: &str, _: &str) {
-        self.path.pop();
-    }
-    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        if let Some(g) = self.grads.get::<D>(param.id) {
-            self.sum += g.powi_scalar(2).sum().into_scalar::<f32>() as f64;
-        }
-    }
-}
 
 /// `sqrt(Σ g²)` over every gradient of `module`'s parameters present in `grads`.
 pub fn global_grad_norm<M: Module>(module: &M, grads: &GradientsParams) -> f64 {
-    let mut v = SquaredNorm { grads, sum: 0.0, path: PathStack::default() };
-    module.visit(&mut v);
-    v.sum.sqrt()
+    let sum: f64 = collect_grads(module, grads)
+        .values()
+        .map(|g| g.data.iter().map(|&x| f64::from(x) * f64::from(x)).sum::<f64>())
+        .sum();
+    sum.sqrt()
 }
 
 /// The factor `min(1, max_norm / norm)` that brings a gradient of global norm `norm` to at most

@@ -105,7 +105,8 @@ pub fn cycle_surrogate(
     Some((rho * mean_adv).mean().neg())
 }
 
-fn sign(a: f64) -> f64 {
+/// `sign(a)` with `sign(0) = 0`: the advantage's direction in the cycle surrogate.
+pub fn sign(a: f64) -> f64 {
     if a > 0.0 {
         1.0
     } else if a < 0.0 {

@@ -3,5 +3,8 @@
 pub mod loss;
 pub mod update;
 
-pub use loss::{approx_kl, clip_fraction, cycle_surrogate, step_surrogate, upper_bounds};
-pub use update::{plan_segments, ppo_update, segment_gradients, EpisodeBatch, Optimizers, UpdateSettings, UpdateStats};
+pub use loss::{approx_kl, clip_fraction, cycle_surrogate, sign, step_surrogate, upper_bounds};
+pub use update::{
+    plan_segments, ppo_update, segment_gradients, EpisodeBatch, Optimizers, SegmentLosses, StatsTally, UpdateSettings,
+    UpdateStats,
+};

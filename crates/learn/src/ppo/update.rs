@@ -8,8 +8,7 @@
 //! clipped to its own global norm and stepped by its own Adam.
 
 use crate::agent::Agent;
-use crate::nets::params::collect_grads;
-use crate::nets::{MaskCache, NamedTensor};
+use crate::nets::{collect_grads, MaskCache, NamedTensor};
 use crate::optim::{clip_factor, global_grad_norm, Adam};
 use crate::ppo::loss::{approx_kl, clip_fraction, constant, cycle_surrogate, step_surrogate};
 use burn::optim::GradientsParams;
@@ -165,22 +164,83 @@ fn to_f64(t: Tensor<1>) -> Vec<f64> {
     t.into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default().into_iter().map(f64::from).collect()
 }
 
-impl UpdateStats {
-    /// Turns the sums over minibatches into means, and sets the clip fraction from the clipped
-    /// and total step counts.
-    pub fn finish(&mut self, clipped_steps: f64, steps: f64) {
-        let m = self.minibatches.max(1) as f64;
+/// Loss values of one segment (the terms of [`UpdateStats`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SegmentLosses {
+    /// `α L_step + (1 − α) L_cyc − c_H·H` (just `L_step − c_H·H` without a whole cycle).
+    pub actor: f64,
+    /// Step surrogate.
+    pub step: f64,
+    /// Cycle surrogate, when the segment holds a whole cycle and the loss is on.
+    pub cycle: Option<f64>,
+    /// Reward-critic MSE.
+    pub vr: f64,
+    /// Cost-critic MSE.
+    pub vc: f64,
+}
+
+/// The running sums of an update, segment by segment and epoch by epoch; both engines keep
+/// their statistics with it.
+#[derive(Debug, Clone, Default)]
+pub struct StatsTally {
+    stats: UpdateStats,
+    clipped_steps: f64,
+    steps: f64,
+    kl_sum: f64,
+    epoch_segments: usize,
+}
+
+impl StatsTally {
+    /// Adds one trained segment: its losses, the actor's gradient norm and its log-ratios with
+    /// their upper clip bounds.
+    pub fn segment(
+        &mut self,
+        losses: &SegmentLosses,
+        grad_norm_actor: f64,
+        log_ratio: &[f64],
+        upper: &[f64],
+        eps: f64,
+    ) {
+        let ratio: Vec<f64> = log_ratio.iter().map(|l| l.exp()).collect();
+        self.clipped_steps += clip_fraction(&ratio, eps, upper) * ratio.len() as f64;
+        self.steps += ratio.len() as f64;
+        self.kl_sum += approx_kl(log_ratio);
+        self.epoch_segments += 1;
+        let st = &mut self.stats;
+        st.loss_actor += losses.actor;
+        st.loss_step += losses.step;
+        st.loss_cycle += losses.cycle.unwrap_or(0.0);
+        st.loss_vr += losses.vr;
+        st.loss_vc += losses.vc;
+        st.grad_norm_actor += grad_norm_actor;
+        st.minibatches += 1;
+    }
+
+    /// Closes an epoch; true when its mean approximate KL exceeds `target_kl` (stop early).
+    pub fn end_epoch(&mut self, target_kl: Option<f64>) -> bool {
+        self.stats.epochs += 1;
+        self.stats.approx_kl = self.kl_sum / self.epoch_segments.max(1) as f64;
+        self.kl_sum = 0.0;
+        self.epoch_segments = 0;
+        target_kl.is_some_and(|k| self.stats.approx_kl > k)
+    }
+
+    /// The statistics: sums over minibatches turned into means.
+    pub fn finish(self) -> UpdateStats {
+        let mut st = self.stats;
+        let m = st.minibatches.max(1) as f64;
         for v in [
-            &mut self.loss_actor,
-            &mut self.loss_step,
-            &mut self.loss_cycle,
-            &mut self.loss_vr,
-            &mut self.loss_vc,
-            &mut self.grad_norm_actor,
+            &mut st.loss_actor,
+            &mut st.loss_step,
+            &mut st.loss_cycle,
+            &mut st.loss_vr,
+            &mut st.loss_vc,
+            &mut st.grad_norm_actor,
         ] {
             *v /= m;
         }
-        self.clip_fraction = if steps > 0.0 { clipped_steps / steps } else { 0.0 };
+        st.clip_fraction = if self.steps > 0.0 { self.clipped_steps / self.steps } else { 0.0 };
+        st
     }
 }
 
@@ -193,6 +253,18 @@ struct SegmentGraph {
     vr: Tensor<1>,
     vc: Tensor<1>,
     log_ratio: Vec<f64>,
+}
+
+impl SegmentGraph {
+    fn losses(&self) -> SegmentLosses {
+        SegmentLosses {
+            actor: scalar(self.actor.clone().detach()),
+            step: scalar(self.step.clone().detach()),
+            cycle: self.cycle.clone().map(|l| scalar(l.detach())),
+            vr: scalar(self.vr.clone().detach()),
+            vc: scalar(self.vc.clone().detach()),
+        }
+    }
 }
 
 /// Forward pass and losses of the three networks on segment `seg`.
@@ -262,16 +334,10 @@ pub fn segment_gradients(
     seg: Range<usize>,
     s: &UpdateSettings,
     masks: &mut MaskCache,
-) -> (crate::native::SegmentLosses, [BTreeMap<String, NamedTensor>; 3]) {
+) -> (SegmentLosses, [BTreeMap<String, NamedTensor>; 3]) {
     let device: Device = masks.device().clone();
     let g = segment_graph(agent, &episode_observations(batch, &device), batch, &seg, s, masks);
-    let losses = crate::native::SegmentLosses {
-        actor: scalar(g.actor),
-        step: scalar(g.step),
-        cycle: g.cycle.map(scalar),
-        vr: scalar(g.vr),
-        vc: scalar(g.vc),
-    };
+    let losses = g.losses();
     let mut grads = g.total.backward();
     let g_pi = GradientsParams::from_module(&mut grads, &agent.policy);
     let g_vr = GradientsParams::from_module(&mut grads, &agent.reward_critic);
@@ -297,26 +363,18 @@ pub fn ppo_update(
     masks: &mut MaskCache,
     rng: &mut ChaCha8Rng,
 ) -> (Agent, UpdateStats) {
-    let t_len = batch.len();
     let device: Device = masks.device().clone();
-    let mut stats = UpdateStats::default();
-    if t_len == 0 {
-        return (agent, stats);
+    if batch.is_empty() {
+        return (agent, UpdateStats::default());
     }
     let obs_all = episode_observations(batch, &device);
-    let mut segments = plan_segments(t_len, batch.period, s.minibatch_steps);
-    let mut n_clip = 0.0;
-    let mut n_steps = 0.0;
+    let mut segments = plan_segments(batch.len(), batch.period, s.minibatch_steps);
+    let mut tally = StatsTally::default();
     for _ in 0..s.epochs {
         segments.shuffle(rng);
-        let mut kl_sum = 0.0;
         for seg in &segments {
             let g = segment_graph(&agent, &obs_all, batch, seg, s, masks);
-            let ratio: Vec<f64> = g.log_ratio.iter().map(|l| l.exp()).collect();
-            n_clip += clip_fraction(&ratio, s.clip_eps, &batch.upper[seg.clone()]) * seg.len() as f64;
-            n_steps += seg.len() as f64;
-            kl_sum += approx_kl(&g.log_ratio);
-
+            let losses = g.losses();
             let mut grads = g.total.backward();
             let g_pi = GradientsParams::from_module(&mut grads, &agent.policy);
             let g_vr = GradientsParams::from_module(&mut grads, &agent.reward_critic);
@@ -331,23 +389,13 @@ pub fn ppo_update(
                 reward_critic: opt.reward_critic.step(reward_critic, g_vr, clip(norm_vr), s.critic_lr),
                 cost_critic: opt.cost_critic.step(cost_critic, g_vc, clip(norm_vc), s.critic_lr),
             };
-
-            stats.loss_actor += scalar(g.actor.detach());
-            stats.loss_step += scalar(g.step.detach());
-            stats.loss_cycle += g.cycle.map(|l| scalar(l.detach())).unwrap_or(0.0);
-            stats.loss_vr += scalar(g.vr.detach());
-            stats.loss_vc += scalar(g.vc.detach());
-            stats.grad_norm_actor += norm_pi;
-            stats.minibatches += 1;
+            tally.segment(&losses, norm_pi, &g.log_ratio, &batch.upper[seg.clone()], s.clip_eps);
         }
-        stats.epochs += 1;
-        stats.approx_kl = kl_sum / segments.len() as f64;
-        if s.target_kl.is_some_and(|k| stats.approx_kl > k) {
+        if tally.end_epoch(s.target_kl) {
             break;
         }
     }
-    stats.finish(n_clip, n_steps);
-    (agent, stats)
+    (agent, tally.finish())
 }
 
 #[cfg(test)]
