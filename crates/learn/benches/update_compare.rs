@@ -9,7 +9,7 @@
 //! cargo bench --workspace --bench update_compare -- --json --inference
 //! ```
 //! Options: `--epochs N` (10), `--target-kl X` (off), `--engine native|burn` (native),
-//! `--reps N` (20), `--threads N` (1), `--inference`.
+//! `--reps N` (20), `--threads N` (1), `--inference` (one control step, on `--engine`'s runner).
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -40,11 +40,14 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
-fn inference() {
+fn inference(engine: &str) {
     let cfg = PpoConfig::default();
     let agent = Agent::new(&cfg.network, 0, &training_device());
-    let mut runner =
-        PolicyRunner::new(&agent.policy, ObsNormalizer::identity(NormalizerMode::Fixed), cfg.network.bands());
+    let norm = ObsNormalizer::identity(NormalizerMode::Fixed);
+    let mut runner = match engine {
+        "burn" => PolicyRunner::new_burn(&agent.policy, norm, cfg.network.bands()),
+        _ => PolicyRunner::new(&agent.policy, norm, cfg.network.bands()),
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut obs = || {
         let mut r = || rng.random_range(-1.0..1.0);
@@ -67,7 +70,7 @@ fn inference() {
         .collect();
     t.sort_by(f64::total_cmp);
     println!(
-        "{{\"impl\": \"safeswim\", \"mode\": \"step\", \"inference_p50_us\": {:.1}, \"inference_p99_us\": {:.1}, \"calls\": 5000, \"peak_rss_mb\": {:.1}}}",
+        "{{\"impl\": \"safeswim-{engine}\", \"mode\": \"step\", \"inference_p50_us\": {:.1}, \"inference_p99_us\": {:.1}, \"calls\": 5000, \"peak_rss_mb\": {:.1}}}",
         quantile(&t, 0.5),
         quantile(&t, 0.99),
         peak_rss_mb()
@@ -77,15 +80,15 @@ fn inference() {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let value = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
+    let engine = value("--engine").unwrap_or_else(|| "native".into());
     if args.iter().any(|a| a == "--inference") {
-        inference();
+        inference(&engine);
         return;
     }
     let epochs: usize = value("--epochs").and_then(|v| v.parse().ok()).unwrap_or(10);
     let target_kl: Option<f64> = value("--target-kl").and_then(|v| v.parse().ok());
     let reps: usize = value("--reps").and_then(|v| v.parse().ok()).unwrap_or(20);
     let threads: usize = value("--threads").and_then(|v| v.parse().ok()).unwrap_or(1);
-    let engine = value("--engine").unwrap_or_else(|| "native".into());
     let cfg = PpoConfig { epochs, target_kl, ..PpoConfig::default() };
     let s = UpdateSettings::from_config(&cfg);
     let mut rng = ChaCha8Rng::seed_from_u64(2);
