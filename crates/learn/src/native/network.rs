@@ -440,7 +440,7 @@ impl NativeNet {
     #[inline(always)]
     fn forward_impl<'t>(&self, x: &[f32], s: usize, first: usize, tape: &'t mut Tape) -> &'t [f32] {
         let l = &self.layout;
-        let NetDims { d_input, d_model: d, d_ff, head_hidden: hh, d_output, .. } = l.dims;
+        let NetDims { d_input, d_model: d, head_hidden: hh, d_output, .. } = l.dims;
         let p = &self.params;
         let rows = l.rows(s, first);
         tape.s = s;
@@ -470,7 +470,6 @@ impl NativeNet {
         linear(fit(&mut tape.hidden, n * hh), &tape.y, &p[hid.w..], &p[hid.b..], n, d, hh);
         tape.hidden.iter_mut().for_each(|v| *v = v.tanh());
         linear(fit(&mut tape.out, n * d_output), &tape.hidden, &p[out.w..], &p[out.b..], n, hh, d_output);
-        debug_assert_eq!(d_ff, l.dims.d_ff);
         &tape.out
     }
 
@@ -675,7 +674,6 @@ impl NativeNet {
         let t = std::mem::take(&mut tape.blocks[bi]);
         let (a, q) = (t.a, t.q);
         let (n_in, nq, q0) = (s - a, s - q, q - a);
-        let x_mid_rows = nq;
         // Feed-forward: out = x_mid + ff_out(gelu(ff_in(LN2(x_mid)))).
         let g_act = fit(&mut tape.g_a, nq * d_ff);
         {
@@ -699,7 +697,7 @@ impl NativeNet {
             let (dg, db) = grad[nf.g..nf.g + 2 * d].split_at_mut(d);
             layer_norm_backward(&mut g_mid, true, &tape.g_b, &t.xhat2, &t.rstd2, &p[nf.g..nf.g + d], dg, db, d);
         }
-        debug_assert_eq!(g_mid.len(), x_mid_rows * d);
+        debug_assert_eq!(g_mid.len(), nq * d);
         // Attention output projection.
         let g_ctx = fit(&mut tape.g_a, nq * d);
         {
