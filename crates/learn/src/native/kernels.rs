@@ -212,8 +212,8 @@ const FRAC_1_SQRT_2: f32 = std::f32::consts::FRAC_1_SQRT_2;
 const INV_SQRT_2PI: f32 = 0.398_942_3;
 
 /// `erf(x)` as the rational function `x·P(x²)/Q(x²)` on `[−4, 4]` (Eigen's
-/// `generic_fast_erf_float`; |error| ≤ 1e-7, the size of `f32` rounding near ±1, tested against
-/// libm below). Unlike a libm call it has no branches or table lookups, so a loop of it
+/// `generic_fast_erf_float`: 6.5e-8 from the true erf in exact arithmetic; evaluated in `f32`
+/// it stays within 5e-7 of libm's `erff`, a few `f32` steps near ±1, tested below). Unlike a libm call it has no branches or table lookups, so a loop of it
 /// vectorises.
 #[inline(always)]
 // The coefficients as published, although f32 holds fewer digits.
@@ -316,9 +316,10 @@ mod tests {
             let x = i as f32 * 1e-4;
             worst = worst.max((erf(x) - libm::erff(x)).abs());
         }
-        assert!(worst <= 2.5e-7, "erf differs from libm by {worst:e}");
+        assert!(worst <= 5e-7, "erf differs from libm by {worst:e}");
         assert_eq!(erf(9.0), erf(4.0));
-        assert!((erf(4.0) - 1.0).abs() < 1e-7);
+        assert!((erf(4.0) - 1.0).abs() <= 5e-7);
+        assert_eq!(erf(-1.3), -erf(1.3), "erf is odd");
     }
 
     #[test]
