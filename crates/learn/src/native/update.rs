@@ -124,8 +124,9 @@ struct WorkerReport {
 /// gradient buffers, reused from update to update.
 #[derive(Debug, Clone)]
 pub struct NativeEngine {
-    policy_layout: Layout,
-    critic_layout: Layout,
+    /// Sizes the configured policy and critics have, which the agent's must match.
+    policy_dims: NetDims,
+    critic_dims: NetDims,
     bands: Vec<usize>,
     threads: usize,
     workers: Option<[Worker; 3]>,
@@ -155,8 +156,8 @@ impl NativeEngine {
         };
         let bands = cfg.bands();
         NativeEngine {
-            policy_layout: Layout::new(dims(ACT_DIM, true), &bands),
-            critic_layout: Layout::new(dims(1, false), &bands),
+            policy_dims: dims(ACT_DIM, true),
+            critic_dims: dims(1, false),
             bands,
             threads: threads.max(1),
             workers: None,
@@ -172,17 +173,13 @@ impl NativeEngine {
     /// Whether `agent`'s networks have exactly the tensors of this engine's layouts; the error
     /// says which tensor does not fit.
     pub fn check(&self, agent: &Agent) -> Result<(), String> {
-        for (net, layout) in [
-            (NativeNet::of_policy(&agent.policy, &self.bands)?, &self.policy_layout),
-            (NativeNet::of_critic(&agent.reward_critic, &self.bands)?, &self.critic_layout),
-            (NativeNet::of_critic(&agent.cost_critic, &self.bands)?, &self.critic_layout),
+        for (net, dims) in [
+            (NativeNet::of_policy(&agent.policy, &self.bands)?, self.policy_dims),
+            (NativeNet::of_critic(&agent.reward_critic, &self.bands)?, self.critic_dims),
+            (NativeNet::of_critic(&agent.cost_critic, &self.bands)?, self.critic_dims),
         ] {
-            if net.layout.dims() != layout.dims() {
-                return Err(format!(
-                    "network sizes {:?} differ from the configured {:?}",
-                    net.layout.dims(),
-                    layout.dims()
-                ));
+            if net.layout.dims() != dims {
+                return Err(format!("network sizes {:?} differ from the configured {dims:?}", net.layout.dims()));
             }
         }
         Ok(())
@@ -220,22 +217,18 @@ impl NativeEngine {
     /// Loads the agent's weights and the optimisers' moments into the workers.
     fn load(&mut self, agent: &Agent, opt: &Optimizers) -> Result<(), String> {
         let mut old = self.workers.take();
-        let mut make = |i: usize, layout: &Layout, net: NativeNet, adam: &Adam| -> Worker {
+        let mut make = |i: usize, net: NativeNet, adam: &Adam| -> Worker {
             let (tape, d_out) = match old.as_mut() {
                 Some(w) => (std::mem::take(&mut w[i].tape), std::mem::take(&mut w[i].d_out)),
                 None => (Tape::default(), Vec::new()),
             };
-            Worker { grad: vec![0.0; layout.len()], adam: FlatAdam::from_adam(adam, layout), net, tape, d_out }
+            let (grad, adam) = (vec![0.0; net.layout.len()], FlatAdam::from_adam(adam, &net.layout));
+            Worker { grad, adam, net, tape, d_out }
         };
         let p = NativeNet::of_policy(&agent.policy, &self.bands)?;
         let r = NativeNet::of_critic(&agent.reward_critic, &self.bands)?;
         let c = NativeNet::of_critic(&agent.cost_critic, &self.bands)?;
-        let (pl, cl) = (self.policy_layout.clone(), self.critic_layout.clone());
-        self.workers = Some([
-            make(0, &pl, p, &opt.policy),
-            make(1, &cl, r, &opt.reward_critic),
-            make(2, &cl, c, &opt.cost_critic),
-        ]);
+        self.workers = Some([make(0, p, &opt.policy), make(1, r, &opt.reward_critic), make(2, c, &opt.cost_critic)]);
         Ok(())
     }
 
