@@ -6,7 +6,6 @@
 mod cmd;
 mod inputs;
 mod output;
-mod overrides;
 mod plot;
 mod progress;
 mod report;

@@ -1,10 +1,9 @@
 //! The environment a command runs on: the simulator, or the rig of a `--rig FILE`.
 
 use anyhow::{Context, Result};
-use safeswim_core::{Action, Env, EnvError, EnvSpec, JointPair, JointState, Observation, Step, Wrench};
-use safeswim_rig::emulator::Plant;
+use safeswim_core::{Action, Env, EnvError, EnvSpec, JointPair, Observation, Step};
 use safeswim_rig::{RigConfig, RigEnv};
-use safeswim_sim::{TowingTank, TowingTankParams};
+use safeswim_sim::TowingTank;
 use std::path::Path;
 
 /// The simulator or the rig, behind one [`Env`].
@@ -78,58 +77,4 @@ pub fn open_rig(cfg: &RigConfig, phase_clock_hz: f64, reset_pose: JointPair, log
 
 fn env_steps(e: &RigEnv) -> usize {
     e.spec().episode_steps
-}
-
-/// The simulator as the emulators' plant: run at the sensor rate (one env step per sample), the
-/// servo goal as its set-point (a unit action wide enough that the set-point jumps to the goal;
-/// the servo model limits how fast the joints follow). Its readings are carriage-frame samples
-/// already relative to the still limb in still water, so the still reading is zero and the
-/// emulator config mounts the sensor in the carriage frame.
-pub struct TankPlant {
-    env: TowingTank,
-    setpoint: JointPair,
-    joints: JointState,
-    max_step: f64,
-}
-
-impl TankPlant {
-    /// A plant from simulator parameters (their rates are replaced by 1 kHz throughout).
-    pub fn new(params: &TowingTankParams, seed: u64) -> Result<Self> {
-        let mut p = params.clone();
-        p.timing.control_rate_hz = 1000;
-        p.timing.physics_rate_hz = 1000;
-        p.timing.sensor_rate_hz = 1000;
-        p.timing.episode_steps = usize::MAX / 4;
-        p.action.max_step = 10.0;
-        p.servo.ramp_setpoints = false;
-        let max_step = p.action.max_step;
-        let mut env = TowingTank::new(p)?;
-        let obs = env.reset(seed)?;
-        Ok(TankPlant { setpoint: obs.joints.angle, joints: obs.joints, env, max_step })
-    }
-}
-
-impl Plant for TankPlant {
-    fn advance(&mut self, goal: JointPair) -> (JointState, Wrench) {
-        let a = Action::new(
-            (goal.hip - self.setpoint.hip) / self.max_step,
-            (goal.knee - self.setpoint.knee) / self.max_step,
-        );
-        match self.env.step(a) {
-            Ok(s) => {
-                self.setpoint = s.command;
-                self.joints = s.observation.joints;
-                (self.joints, s.raw)
-            }
-            Err(_) => (self.joints, Wrench::from_array([f64::NAN; 6])),
-        }
-    }
-
-    fn still_reading(&mut self) -> Wrench {
-        Wrench::ZERO
-    }
-
-    fn joints(&self) -> JointState {
-        self.joints
-    }
 }

@@ -7,10 +7,10 @@
 //! even harmonics add up (a constant costs `2|L|`).
 //!
 //! `H` is the cycle length in control steps ([`crate::spectrum`]); the lag is
-//! [`half_cycle_lag`]`(H)`. For the first `lag` steps there is no previous half cycle: as decided
-//! in DESIGN.md it is taken as zero, so `c_t = |Fz_t|` there: those steps are charged with the
-//! lift of one limb alone, which needs no data from before the episode and keeps exactly one cost
-//! per step (the rollout buffer's length).
+//! [`half_cycle_lag`]`(H)`. For the first `lag` steps there is no previous half cycle: it is
+//! taken as zero (docs/decisions.md, "The CMDP"), so `c_t = |Fz_t|` there: those steps are
+//! charged with the lift of one limb alone, which needs no data from before the episode and
+//! keeps exactly one cost per step (the rollout buffer's length).
 
 /// The half-cycle lag `⌊H/2⌋` in steps, at least 1. For odd `H` this rounds down, the integer
 /// reading of the paper's `t − H/2`; `H < 2` still compares neighbouring steps.

@@ -1,8 +1,8 @@
 //! Joint angles, states and limits of the two-joint limb (hip HFE, knee KFE).
 //!
-//! Angle convention (see DESIGN.md): `hip` is the thigh angle from the forward horizontal,
-//! positive downward (π/2 points straight down); `knee` is the knee joint angle with π meaning
-//! a straight limb. Both in radians.
+//! Angle convention (docs/decisions.md, "Joint coordinates are servo coordinates"): `hip` is
+//! the thigh angle from the forward horizontal, positive downward (π/2 points straight down);
+//! `knee` is the knee joint angle with π meaning a straight limb. Both in radians.
 
 use serde::{Deserialize, Serialize};
 

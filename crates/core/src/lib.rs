@@ -6,8 +6,9 @@
 //! - [`Wrench`]: six-axis force/torque; [`JointPair`], [`JointState`], [`JointLimits`].
 //! - [`Env`]: the constrained MDP of the single limb, implemented by the simulator (`sim`) and by
 //!   real hardware (`rig`), consumed by the learner (`learn`).
-//! - Signal processing on the force channels: [`kalman`] filtering at the sensor rate,
-//!   [`decimate`] to the control rate, [`spectrum`] (paddling frequency and cycle
+//! - Signal processing on the force channels: the [`chain`] (tare, rotation, [`kalman`]
+//!   filtering at the sensor rate, [`decimate`] to the control rate) that both the simulator
+//!   and the rig run, [`spectrum`] (paddling frequency and cycle
 //!   length `H` by DFT) and the half-cycle lift [`cost`] `c_t = |Fz_t + Fz_{t−H/2}|`.
 //!   [`online_cycle`] estimates `H` and that cost causally, step by step, for per-step interfaces.
 //! - Gaits: the paper's [`gait::SinusoidalGait`], the parameter space of its brute-force search
@@ -15,6 +16,8 @@
 //!   demonstrations to imitation learning; [`primitive`]: one recorded gait cycle and its
 //!   diagonal replay on the quadruped.
 //! - [`stats`]: IQM, stratified bootstrap intervals and verdicts for claims between methods over seeds.
+//! - [`overrides`]: dotted-key `KEY=VALUE` overrides on any configuration (CLI `--set`, Python `params`).
+//! - [`plant::Plant`]: the physical system behind emulated rig devices.
 //! - [`io::write_atomic`]: every file safeswim writes goes through temp + rename.
 //!
 //! ```
@@ -29,6 +32,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod chain;
 pub mod cost;
 pub mod decimate;
 pub mod demo;
@@ -39,6 +43,8 @@ pub mod joint;
 pub mod kalman;
 pub mod lhs;
 pub mod online_cycle;
+pub mod overrides;
+pub mod plant;
 pub mod primitive;
 pub mod spectrum;
 pub mod stats;

@@ -8,7 +8,8 @@ use crate::nets::{layer_bands, CriticConfig, EncoderConfig, PolicyNetConfig};
 use safeswim_core::OBS_DIM;
 use serde::{Deserialize, Serialize};
 
-/// Transformer and head sizes. Defaults are the measured 74k-parameter model of DESIGN.md.
+/// Transformer and head sizes. Defaults are the 74k-parameter model whose cost was measured
+/// when the banded pass was designed (docs/decisions.md, "One banded pass per network").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NetworkConfig {

@@ -1,7 +1,8 @@
 //! The banded sequence pass over an episode chunk must give, at every position, the output of
 //! single-window inference on the last `W` observations — values and gradients. If a band is
 //! too wide (receptive field > W) or RoPE leaked absolute positions, outputs at positions
-//! `t ≥ W` would differ by ~1e-2 (measured in DESIGN.md) and this test fails.
+//! `t ≥ W` would differ by 3e-3 to 5e-2 on outputs of ≈ 0.2 (measured with bands of `W` in
+//! every layer when the pass was designed) and this test fails.
 
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::{Rng, SeedableRng};

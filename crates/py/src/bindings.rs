@@ -6,7 +6,7 @@
 //! Every step releases the GIL while Rust runs.
 
 use crate::batch::TankBatch;
-use crate::overrides::apply_overrides;
+use safeswim_core::overrides::{apply, Override};
 use crate::quad::{quad_observation_bounds, ActionMode, QuadCore, QuadStepOut};
 use crate::tank::{observation_bounds, StepError, TankConfig, TankCore, TankStep};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -44,13 +44,17 @@ fn read_f64s(bytes: &[u8], n: usize, what: &str) -> PyResult<Vec<f64>> {
     Ok(bytes.chunks_exact(8).map(|c| f64::from_ne_bytes(c.try_into().expect("8 bytes"))).collect())
 }
 
+fn to_overrides(pairs: Vec<(String, String)>) -> Vec<Override> {
+    pairs.into_iter().map(|(k, v)| Override::new(k, v)).collect()
+}
+
 /// Limb parameters: the embedded default or `toml` text, then the overrides.
 fn limb_params(toml: Option<&str>, overrides: Vec<(String, String)>) -> PyResult<TowingTankParams> {
     let base = match toml {
         Some(text) => TowingTankParams::from_toml_str(text, "params_toml").map_err(value_err)?,
         None => TowingTankParams::default(),
     };
-    let p: TowingTankParams = apply_overrides(&base, &overrides).map_err(value_err)?;
+    let p: TowingTankParams = apply(&base, &to_overrides(overrides)).map_err(value_err)?;
     p.validate().map_err(value_err)?;
     Ok(p)
 }
@@ -243,7 +247,7 @@ impl PyQuadruped {
             Some(text) => QuadrupedParams::from_toml_str(text, "quad_params_toml").map_err(value_err)?,
             None => QuadrupedParams::default(),
         };
-        let body: QuadrupedParams = apply_overrides(&base, &quad_overrides).map_err(value_err)?;
+        let body: QuadrupedParams = apply(&base, &to_overrides(quad_overrides)).map_err(value_err)?;
         body.validate().map_err(value_err)?;
         let mode = ActionMode::parse(action_mode).map_err(PyValueError::new_err)?;
         let cost = cost_config(cost_window, cost_warmup, cost_update_every);

@@ -8,7 +8,8 @@
 //! - [`batch::TankBatch`]: `n` of them stepped in one call, with next-step autoreset;
 //! - [`quad::QuadCore`]: the free-swimming quadruped as a CMDP (actions per limb or per diagonal
 //!   pair, reward = forward progress, cost on the net lift);
-//! - [`overrides`]: parameters from a TOML text plus dotted-key overrides.
+//! - parameters from a TOML text plus dotted-key overrides, through `core`'s
+//!   [`safeswim_core::overrides`] (the engine behind the CLI's `--set`).
 //!
 //! With the `extension-module` feature (set by maturin, see `pyproject.toml`) the crate also
 //! builds the `safeswim._native` module that the Python package `safeswim` wraps into
@@ -24,7 +25,6 @@
 #![deny(missing_docs)]
 
 pub mod batch;
-pub mod overrides;
 pub mod quad;
 pub mod tank;
 

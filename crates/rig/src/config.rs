@@ -5,7 +5,7 @@
 use crate::carriage::Hook;
 use crate::dxl::JointMap;
 use crate::rdt::Calibration;
-use safeswim_core::decimate::DecimationMode;
+pub use safeswim_core::chain::FilterConfig;
 use safeswim_core::{JointLimits, JointPair};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -114,38 +114,21 @@ pub struct SensorConfig {
     pub settle_samples: usize,
 }
 
-/// `[filter]`: the same Kalman filter and decimation as the simulator.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FilterConfig {
-    /// Low-pass cutoff of the force channels (Hz, default 5).
-    #[serde(default = "five")]
-    pub force_cutoff_hz: f64,
-    /// Low-pass cutoff of the torque channels (Hz, default 5).
-    #[serde(default = "five")]
-    pub torque_cutoff_hz: f64,
-    /// Sensor noise standard deviation of the force channels (N per sample, default 0.02).
-    #[serde(default = "default_force_noise")]
-    pub force_noise_std: f64,
-    /// Sensor noise standard deviation of the torque channels (N·m per sample, default 0.0005).
-    #[serde(default = "default_torque_noise")]
-    pub torque_noise_std: f64,
-    /// Block mean (default) or last sample.
-    #[serde(default)]
-    pub decimation: DecimationMode,
-}
-
-impl Default for FilterConfig {
-    fn default() -> Self {
-        FilterConfig {
-            force_cutoff_hz: 5.0,
-            torque_cutoff_hz: 5.0,
-            force_noise_std: default_force_noise(),
-            torque_noise_std: default_torque_noise(),
-            decimation: DecimationMode::Mean,
+impl SensorConfig {
+    /// Sine and cosine of the angle from the carriage x axis to the sensor's x axis (about y)
+    /// at the joint angles `joints`: the shank angle `hip + π − knee` for a shank mount, the
+    /// fixed `mount_angle_deg` for a carriage mount.
+    pub fn mount_rotation(&self, joints: JointPair) -> (f64, f64) {
+        match self.mount {
+            Mount::Carriage => self.mount_angle_deg.to_radians().sin_cos(),
+            Mount::Shank => (joints.hip + std::f64::consts::PI - joints.knee).sin_cos(),
         }
     }
 }
+
+/// The filter's measurement noise when `[filter]` does not give it: the per-sample noise of a
+/// Nano17/Mini40-class sensor (N, N·m), the simulator's default sensor model.
+pub const DEFAULT_FILTER_NOISE: (f64, f64) = (0.02, 0.0005);
 
 /// `[carriage]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -291,15 +274,6 @@ fn default_sensor_timeout() -> u64 {
 fn default_settle_samples() -> usize {
     50
 }
-fn five() -> f64 {
-    5.0
-}
-fn default_force_noise() -> f64 {
-    0.02
-}
-fn default_torque_noise() -> f64 {
-    0.0005
-}
 fn default_speed() -> f64 {
     0.15
 }
@@ -410,21 +384,7 @@ impl RigConfig {
         if !s.mount_angle_deg.is_finite() {
             return Err(invalid("sensor.mount_angle_deg", "must be finite"));
         }
-        let f = &self.filter;
-        let nyquist = s.rate_hz / 2.0;
-        for (key, fc) in
-            [("filter.force_cutoff_hz", f.force_cutoff_hz), ("filter.torque_cutoff_hz", f.torque_cutoff_hz)]
-        {
-            if !(fc.is_finite() && fc > 0.0 && fc < nyquist) {
-                return Err(invalid(key, format!("must be in (0, {nyquist}) Hz")));
-            }
-        }
-        for (key, v) in [("filter.force_noise_std", f.force_noise_std), ("filter.torque_noise_std", f.torque_noise_std)]
-        {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(key, "must be positive"));
-            }
-        }
+        self.filter.validate(s.rate_hz).map_err(|e| invalid(&format!("filter.{}", e.key), e.reason))?;
         let c = &self.carriage;
         if !(c.tow_speed.is_finite() && c.tow_speed >= 0.0) {
             return Err(invalid("carriage.tow_speed", "must be non-negative"));

@@ -18,7 +18,6 @@
 //! complete episode, so a safe stop leaves the last checkpoint as it was.
 
 use crate::carriage::HookCarriage;
-use crate::chain::ForceChain;
 use crate::config::RigConfig;
 use crate::devices::{Carriage, ForceTorqueSensor, ServoBus};
 use crate::dxl::{BusStats, DxlError, DynamixelBus};
@@ -28,6 +27,7 @@ use crate::serial::SerialPort;
 use crate::supervisor::{Supervisor, SupervisorStats, Verdict};
 use crate::timing::{Clock, LoopReport, LoopStats, MonotonicClock};
 use crate::RigError;
+use safeswim_core::chain::ForceChain;
 use safeswim_core::{Action, Env, EnvError, EnvSpec, JointPair, JointState, Observation, Step, Wrench};
 use serde::Serialize;
 use std::io::Write;
@@ -127,7 +127,12 @@ impl RigEnv {
         };
         RigEnv {
             supervisor: Supervisor::new(cfg.limits, cfg.max_step()),
-            chain: ForceChain::new(&cfg),
+            chain: ForceChain::new(
+                &cfg.filter,
+                cfg.sensor.rate_hz,
+                cfg.decimation_factor(),
+                cfg.filter.noise_or(crate::config::DEFAULT_FILTER_NOISE),
+            ),
             timing: LoopStats::new(period),
             period,
             episode_steps: cfg.episode_steps(),
@@ -409,7 +414,9 @@ impl RigEnv {
             None => return Err(self.safe_stop("the force/torque sensor stopped streaming".into())),
         };
         self.joints = self.read_joints().map_err(dev)?;
-        let raw = self.chain.prime(first.wrench, self.joints.angle);
+        let (sin, cos) = self.cfg.sensor.mount_rotation(self.joints.angle);
+        self.chain.reset(Wrench::ZERO);
+        let raw = self.chain.prime(first.wrench, sin, cos);
         self.supervisor.begin(self.joints.angle);
         self.steps = 0;
         self.bus_failing_since = None;
@@ -452,7 +459,8 @@ impl RigEnv {
                     self.safe_stop(format!("sensor watchdog: {n} consecutive lost or invalid force/torque samples"))
                 );
             }
-            let (r, o) = self.chain.push(s.wrench, self.joints.angle);
+            let (sin, cos) = self.cfg.sensor.mount_rotation(self.joints.angle);
+            let (r, o) = self.chain.push(s.wrench, sin, cos);
             raw = r;
             if let Some(o) = o {
                 out = o;

@@ -6,7 +6,7 @@
 //! the learner cannot tell the rig from the simulator.
 //!
 //! - [`RigEnv`]: the 20 Hz loop (see [`env`](mod@env) for the stages of one step), with the same Kalman
-//!   filter and decimation as the simulator ([`chain`]), deadline and jitter accounting
+//!   filter and decimation as the simulator (`core`'s [`safeswim_core::chain`]), deadline and jitter accounting
 //!   ([`timing`]) and safe stops.
 //! - [`Supervisor`]: joint limits, per-step rate limits and the NaN guard between policy and
 //!   servos.
@@ -26,7 +26,6 @@
 #![deny(missing_docs)]
 
 pub mod carriage;
-pub mod chain;
 pub mod check;
 pub mod config;
 pub mod devices;

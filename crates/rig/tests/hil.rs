@@ -249,7 +249,7 @@ fn the_calibration_is_read_from_the_sensor_when_the_file_has_none() {
 fn rig_check_finds_both_servos_and_the_sensor() {
     let faults = std::sync::Arc::new(safeswim_rig::emulator::Faults::default());
     let cfg = test_config();
-    let emu = safeswim_rig::emulator::Emulator::start(&cfg, Box::new(support::TankPlant::new(2)), faults).unwrap();
+    let emu = safeswim_rig::emulator::Emulator::start(&cfg, support::tank_plant(2), faults).unwrap();
     let r = safeswim_rig::check::check(&emu.rig_config(), 100).unwrap();
     assert!(r.ok(), "{r:?}");
     let servos = r.servos.unwrap();
@@ -269,7 +269,7 @@ fn the_emulated_servo_watchdog_stops_a_silent_host() {
     use std::time::Duration;
     let cfg = test_config();
     let faults = std::sync::Arc::new(safeswim_rig::emulator::Faults::default());
-    let emu = safeswim_rig::emulator::Emulator::start(&cfg, Box::new(support::TankPlant::new(3)), faults).unwrap();
+    let emu = safeswim_rig::emulator::Emulator::start(&cfg, support::tank_plant(3), faults).unwrap();
     let port = SerialPort::open(emu.pty_path(), 1_000_000).unwrap();
     let mut bus = DynamixelBus::new(port, [cfg.bus.hip, cfg.bus.knee], Duration::from_millis(500), 2);
     use safeswim_rig::devices::ServoBus;

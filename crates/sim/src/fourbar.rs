@@ -25,7 +25,8 @@
 //! sense, so any command range is transmitted. Unlike a parallelogram, its input→output map is
 //! not the identity: the output runs ahead of and behind the input during a turn. That
 //! nonlinearity puts harmonics into the knee motion which the half-cycle lift cost sees, which
-//! is why the simulator models the linkage at all (DESIGN.md, "The simulator").
+//! is why the simulator models the linkage at all: even harmonics of `Fz` do not cancel across
+//! half a cycle (docs/decisions.md, "The knee four-bar is a drag-link").
 //!
 //! **Closed form.** Eliminating the coupler angle from loop closure gives Freudenstein's
 //! equation, linear in `(cos θ_out, sin θ_out)`:

@@ -12,7 +12,8 @@
 //! - Physical terms, each named and switchable: [`fourbar`] (knee linkage, Freudenstein),
 //!   [`servo`] (bandwidth, rate and acceleration limits), [`hydro`] (force coefficients,
 //!   Wagner lag, added mass), [`paddle`] (blade-element strips and web folding), [`sensor`]
-//!   (frame, web inertia and buoyancy, noise, drift), [`signal_chain`] (tare, Kalman, decimation).
+//!   (frame, web inertia and buoyancy, noise, drift); the force chain from tare to decimation is
+//!   `core`'s [`safeswim_core::chain`], the one the rig runs.
 //! - [`Quadruped`]: the free-swimming robot, a 6-DoF rigid body in Fossen's form (rigid-body and
 //!   added mass, Coriolis, linear + quadratic damping, CG below CB) with four limbs P1..P4 in a
 //!   walled tank; [`QuadrupedParams`] its body and tank parameters (see [`quadruped`]).
@@ -36,14 +37,15 @@ pub mod limb_servos;
 pub mod noise;
 pub mod paddle;
 pub mod params;
+pub mod plant;
 pub mod quadruped;
 pub mod rollout;
 pub mod sensor;
 pub mod servo;
-pub mod signal_chain;
 pub mod towing_tank;
 
 pub use params::{ParamsError, TowingTankParams};
+pub use plant::{PlantError, TankPlant};
 pub use quadruped::{QuadError, QuadState, QuadStep, Quadruped, QuadrupedParams};
 pub use rollout::{evaluate_gait, play_gait, run_gait, EffortSummary, GaitMetrics, GaitRecord};
 pub use towing_tank::TowingTank;

@@ -10,7 +10,7 @@ use crate::hydro::added_mass::AddedMassParams;
 use crate::hydro::wagner::WagnerParams;
 use crate::hydro::ForceCoefficients;
 use crate::servo::{Drive, Motor, MotorParams, ServoModel, ServoParams, ServoProfile};
-use safeswim_core::decimate::DecimationMode;
+use safeswim_core::chain::FilterConfig;
 use safeswim_core::{JointLimits, JointPair};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -244,20 +244,6 @@ pub struct SensorParams {
     pub tare_samples: usize,
 }
 
-/// Filtering and decimation of the sensor stream.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FilterParams {
-    /// Kalman filter switch (decimation always runs). Default true.
-    pub enabled: bool,
-    /// Low-pass cutoff the force-channel filter is tuned to (Hz). Default 5.
-    pub force_cutoff_hz: f64,
-    /// Same for the torque channels (Hz). Default 5.
-    pub torque_cutoff_hz: f64,
-    /// How sensor samples are reduced to the control rate. Default `mean`.
-    pub decimation: DecimationMode,
-}
-
 /// Every parameter of the towing-tank simulator.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -291,7 +277,7 @@ pub struct TowingTankParams {
     /// Force/torque sensor.
     pub sensor: SensorParams,
     /// Filtering.
-    pub filter: FilterParams,
+    pub filter: FilterConfig,
 }
 
 /// The coefficients that physics and published sources pin down least, with the range a
@@ -522,15 +508,7 @@ impl TowingTankParams {
         if s.tare && s.tare_samples == 0 {
             return Err(invalid("sensor.tare_samples", "must be at least 1 when tare is on"));
         }
-        let nyquist = self.timing.sensor_rate_hz as f64 / 2.0;
-        for (key, fc) in [
-            ("filter.force_cutoff_hz", self.filter.force_cutoff_hz),
-            ("filter.torque_cutoff_hz", self.filter.torque_cutoff_hz),
-        ] {
-            if !(fc.is_finite() && fc > 0.0 && fc < nyquist) {
-                return Err(invalid(key, format!("must be in (0, {nyquist}) Hz, got {fc}")));
-            }
-        }
+        self.filter.validate(self.timing.sensor_rate_hz as f64).map_err(|e| invalid(&format!("filter.{}", e.key), e.reason))?;
         Ok(())
     }
 }

@@ -18,8 +18,8 @@ use crate::paddle::{LimbFlow, Paddle, PaddleLoad};
 use crate::params::{ParamsError, TowingTankParams};
 use crate::sensor::{felt_load, rotate, to_sensor_frame, web_centroid, ForceSensor, WebMotion};
 use crate::servo::Drive;
-use crate::signal_chain::SignalChain;
 use rand::SeedableRng;
+use safeswim_core::chain::ForceChain;
 use safeswim_core::{Action, EffortSum, Env, EnvError, EnvSpec, JointPair, JointState, Observation, Step, Wrench};
 use std::f64::consts::TAU;
 
@@ -27,13 +27,21 @@ use std::f64::consts::TAU;
 /// Gaussian noise values per sensor sample, portable and reproducible bit for bit from its seed.
 pub type SimRng = rand_pcg::Pcg64Mcg;
 
+/// The force chain for `p`'s rates and filter. The filter's measurement noise defaults to the
+/// sensor model's, kept positive so the gain stays defined when noise is switched off.
+fn force_chain(p: &TowingTankParams) -> ForceChain {
+    let sensor = (p.sensor.force_noise_std.max(1e-6), p.sensor.torque_noise_std.max(1e-8));
+    let factor = (p.timing.sensor_rate_hz / p.timing.control_rate_hz) as usize;
+    ForceChain::new(&p.filter, p.timing.sensor_rate_hz as f64, factor, p.filter.noise_or(sensor))
+}
+
 /// The simulated towing tank. Implements [`Env`].
 #[derive(Debug, Clone)]
 pub struct TowingTank {
     p: TowingTankParams,
     paddle: Paddle,
     sensor: ForceSensor,
-    chain: SignalChain,
+    chain: ForceChain,
     servos: LimbServos,
     rng: SimRng,
     reset_pose: JointPair,
@@ -60,7 +68,7 @@ impl TowingTank {
         Ok(TowingTank {
             paddle: Paddle::new(&p),
             sensor: ForceSensor::new(&p.sensor, dt_physics),
-            chain: SignalChain::new(&p),
+            chain: force_chain(&p),
             servos: LimbServos::new(&p, p.reset)?,
             rng: SimRng::seed_from_u64(0),
             reset_pose: p.reset,
@@ -232,7 +240,8 @@ impl Env for TowingTank {
         self.servos.carry(&load, origin, &pose, ratio);
         let felt = felt_load(&self.p, &pose, load.force, load.moment, &WebMotion::default());
         let first = self.sensor.sample(to_sensor_frame(felt, pose.shank), &mut self.rng);
-        let raw = self.chain.prime(first, pose.shank);
+        let (s, c) = pose.shank.sin_cos();
+        let raw = self.chain.prime(first, s, c);
         self.running = true;
         let obs = self.observation(raw);
         if !obs.is_finite() {

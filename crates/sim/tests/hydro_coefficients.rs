@@ -64,7 +64,7 @@ fn acceptance_broadside_normal_force_is_half_rho_cn_area_u_squared() {
             }
         }
     }
-    // The figure DESIGN.md starts from: a still broadside web at tow speed, ≈ 0.108 N.
+    // The simulator's reference figure: a still broadside web at tow speed, ½ρC_D U²A ≈ 0.108 N.
     let (t, n) = axes(0.0);
     let f = strip_force(&ForceCoefficients::WBD_2004, RHO, AREA, scale(n, TOW), t, n);
     assert_relative_eq!(f.normal, 0.108, max_relative = 1e-12);

@@ -1,8 +1,8 @@
 //! What `imitate`, `train` and `eval` share: configs, demonstrations and the environment.
 
-use crate::overrides;
 use anyhow::{Context, Result};
 use safeswim_core::demo::DemonstrationSet;
+use safeswim_core::overrides;
 use safeswim_core::JointPair;
 use safeswim_learn::config::PpoConfig;
 use safeswim_sim::{TowingTank, TowingTankParams};
@@ -17,9 +17,15 @@ pub fn load_config(path: Option<&Path>, sets: &[String]) -> Result<PpoConfig> {
             PpoConfig::from_toml(&text).with_context(|| format!("malformed config {}", p.display()))?
         }
     };
-    let cfg = overrides::apply(&base, sets)?;
+    let cfg = apply_sets(&base, sets)?;
     cfg.validate().context("invalid learner configuration")?;
     Ok(cfg)
+}
+
+/// `value` with the `--set KEY=VALUE` overrides applied.
+pub fn apply_sets<T: serde::Serialize + serde::de::DeserializeOwned>(value: &T, sets: &[String]) -> Result<T> {
+    let parsed = overrides::parse_all(sets).context("--set")?;
+    overrides::apply(value, &parsed).context("--set")
 }
 
 /// Loads the demonstration set, with a hint when it is missing.

@@ -1,7 +1,8 @@
 //! `safeswim rig`: check the devices of a rig, run the emulators, measure the loop.
 
 use crate::inputs::load_params;
-use crate::rig_env::{load_rig, open_rig, TankPlant};
+use crate::rig_env::{load_rig, open_rig};
+use safeswim_sim::TankPlant;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use safeswim_core::{Action, Env};

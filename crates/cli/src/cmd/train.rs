@@ -152,7 +152,7 @@ fn start(args: &TrainArgs) -> Result<Session> {
     if let Some(n) = args.episodes {
         base.episodes = n;
     }
-    let cfg = crate::overrides::apply(&preset.apply(base), &args.sets)?;
+    let cfg = crate::cmd::learning::apply_sets(&preset.apply(base), &args.sets)?;
     cfg.validate().context("invalid learner configuration")?;
     let params = load_params(args.params.as_deref())?;
     let demos = load_demos(&args.demos)?;

@@ -13,25 +13,14 @@ pub mod servo_bus;
 use crate::config::RigConfig;
 use crate::rdt::Calibration;
 use crate::RigError;
-use safeswim_core::{JointPair, JointState, Wrench};
+use safeswim_core::{JointPair, JointState};
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
-/// What the emulated servos move and the emulated sensor measures.
-pub trait Plant: Send {
-    /// Advances one sensor period with the servo goals `goal` (joint coordinates, rad); returns
-    /// the joints afterwards and the sensor's reading (sensor frame, N and N·m, with the carriage
-    /// running).
-    fn advance(&mut self, goal: JointPair) -> (JointState, Wrench);
-    /// What the sensor would read now with the limb still and the carriage stopped: the load a
-    /// software bias, taken at that moment on the rig, removes.
-    fn still_reading(&mut self) -> Wrench;
-    /// The joints now.
-    fn joints(&self) -> JointState;
-}
+pub use safeswim_core::plant::Plant;
 
 /// Faults to inject, switchable at run time. Zero / false means healthy.
 #[derive(Debug, Default)]

@@ -22,9 +22,10 @@
 //! derivative, so `Σ F·dt` telescopes to `−(I_end − I_start)`: over any closed cycle of the
 //! limb the added mass exchanges momentum with the water and gives it back, with zero mean
 //! force. The shortcut is not a derivative of anything and on a pitching and heaving paddle it
-//! has a non-zero mean, i.e. a spurious thrust (DESIGN.md: a quasi-steady prototype with it
-//! reported 0.152 N best thrust where the momentum form gave 0.062 N). The discrete form keeps
-//! the telescoping exactly, so the cycle mean is zero to round-off, not just to `O(dt)`.
+//! has a non-zero mean, i.e. a spurious thrust (an early quasi-steady prototype of this limb
+//! that used it reported 0.152 N best thrust where the momentum form gave 0.062 N). The
+//! discrete form keeps the telescoping exactly, so the cycle mean is zero to round-off, not
+//! just to `O(dt)`.
 
 use std::f64::consts::PI;
 
