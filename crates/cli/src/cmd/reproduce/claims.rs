@@ -1,5 +1,6 @@
 //! The paper's claims, each checked against what the reproduction measured.
 
+use super::paper;
 use super::summary::{interval, label, within_method_slope, Results, BOOTSTRAP, SLOPE_METHODS};
 use crate::cmd::swim::SwimReport;
 use safeswim_core::stats::{self, Aggregate, ConfidenceInterval};
@@ -148,7 +149,7 @@ pub fn claims(r: &Results) -> Vec<Claim> {
             Claim {
                 area: tank,
                 claim: claim.into(),
-                paper: "48.58 (highest)".into(),
+                paper: format!("{:.2} (highest)", paper::reward("ppo")),
                 simulation: format!(
                     "{p:.2}; highest: {} ({:.2}); vs next {}: {}",
                     label(best),
@@ -159,18 +160,18 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                 verdict: v,
             }
         }
-        _ => missing(tank, claim, "48.58 (highest)"),
+        _ => missing(tank, claim, &format!("{:.2} (highest)", paper::reward("ppo"))),
     });
     let claim = "PPO without cost violates the constraint (highest cost)";
     out.push(match (cost("ppo"), limit_claim(&seed_costs("ppo"), r.cost_limit, false)) {
         (Some(c), Some((v, ci))) => Claim {
             area: tank,
             claim: claim.into(),
-            paper: "0.391, the highest".into(),
+            paper: format!("{:.3}, the highest", paper::cost("ppo")),
             simulation: format!("{c:.3}, 95 % CI {} vs d = {}", interval(&ci, 3), r.cost_limit),
             verdict: v,
         },
-        _ => missing(tank, claim, "0.391"),
+        _ => missing(tank, claim, &format!("{:.3}", paper::cost("ppo"))),
     });
     let claim = "ACPPO-PID has the highest reward among the cost-aware methods";
     let others: Vec<(&str, f64)> = COST_AWARE.iter().filter_map(|m| reward(m).map(|v| (*m, v))).collect();
@@ -179,7 +180,7 @@ pub fn claims(r: &Results) -> Vec<Claim> {
             Some((verdict, ci)) => Claim {
                 area: tank,
                 claim: claim.into(),
-                paper: "45.19 vs next 43.46 (PPO-Penalty)".into(),
+                paper: format!("{:.2} vs next {:.2} (PPO-Penalty)", paper::reward("acppo-pid"), paper::reward("ppo-penalty")),
                 simulation: format!(
                     "{a:.2} vs best other {} {v:.2}: {}",
                     label(m),
@@ -187,10 +188,11 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                 ),
                 verdict,
             },
-            None => missing(tank, claim, "45.19"),
+            None => missing(tank, claim, &format!("{:.2}", paper::reward("acppo-pid"))),
         },
-        _ => missing(tank, claim, "45.19"),
+        _ => missing(tank, claim, &format!("{:.2}", paper::reward("acppo-pid"))),
     });
+    let paper_gain = pct(paper::reward("acppo-pid"), paper::reward("cppo-pid"));
     let claim = "ACPPO-PID improves CPPO-PID's reward at a lower cost";
     let rc = seed_claim(&seed_rewards("acppo-pid"), &seed_rewards("cppo-pid"), true);
     let cc = seed_claim(&seed_costs("acppo-pid"), &seed_costs("cppo-pid"), false);
@@ -198,7 +200,7 @@ pub fn claims(r: &Results) -> Vec<Claim> {
         (Some(ra), Some(rb), Some((vr, cir)), Some((vc, cic))) => Claim {
             area: tank,
             claim: claim.into(),
-            paper: "reward +14.2 %, cost 0.235 vs 0.249".into(),
+            paper: format!("reward {:+.1} %, cost {:.3} vs {:.3}", paper_gain, paper::cost("acppo-pid"), paper::cost("cppo-pid")),
             simulation: format!(
                 "reward {:+.1} %, {}; cost {}",
                 pct(ra, rb),
@@ -207,7 +209,7 @@ pub fn claims(r: &Results) -> Vec<Claim> {
             ),
             verdict: both(vr, vc),
         },
-        _ => missing(tank, claim, "+14.2 %"),
+        _ => missing(tank, claim, &format!("{paper_gain:+.1} %")),
     });
     let claim = "ACPPO-PID earns more than CPPO-PID at equal cost (rewards moved to d along the reward–cost slope)";
     let slope = within_method_slope(r, &SLOPE_METHODS);
@@ -217,30 +219,33 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                 Some((verdict, ci)) => Claim {
                     area: tank,
                     claim: claim.into(),
-                    paper: "reward +14.2 % at a lower cost".into(),
+                    paper: format!("reward {paper_gain:+.1} % at a lower cost"),
                     simulation: format!(
                         "slope {beta:.0} reward/N; {}",
                         seeds_note(&ci, 2, (a.runs.len(), c.runs.len()))
                     ),
                     verdict,
                 },
-                None => missing(tank, claim, "+14.2 %"),
+                None => missing(tank, claim, &format!("{paper_gain:+.1} %")),
             }
         }
-        _ => missing(tank, claim, "+14.2 %"),
+        _ => missing(tank, claim, &format!("{paper_gain:+.1} %")),
     });
     let claim = "ACPPO-PID satisfies the cost limit";
     out.push(match (cost("acppo-pid"), limit_claim(&seed_costs("acppo-pid"), r.cost_limit, true)) {
         (Some(c), Some((v, ci))) => Claim {
             area: tank,
             claim: claim.into(),
-            paper: "0.235 (lowest but one)".into(),
+            paper: format!("{:.3} (lowest but one)", paper::cost("acppo-pid")),
             simulation: format!("{c:.3}, 95 % CI {} vs d = {}", interval(&ci, 3), r.cost_limit),
             verdict: v,
         },
-        _ => missing(tank, claim, "0.235"),
+        _ => missing(tank, claim, &format!("{:.3}", paper::cost("acppo-pid"))),
     });
     let claim = "A fixed high clip (CPPO-PID-H) is the least stable: largest reward spread";
+    // The paper sets CPPO-PID-H's spread against the other baselines'.
+    let others_spread = ["cppo-pid", "ppo-penalty", "ppo"].map(paper::reward_std).into_iter().fold(f64::MIN, f64::max);
+    let paper_spread = format!("std {:.2} vs ≤ {others_spread:.2}", paper::reward_std("cppo-pid-h"));
     let spreads: Vec<(&str, f64)> = ["cppo-pid", "cppo-pid-h", "ppo-penalty", "acppo-pid"]
         .iter()
         .filter_map(|m| r.method(m).map(|e| (*m, e.reward[1])))
@@ -249,11 +254,11 @@ pub fn claims(r: &Results) -> Vec<Claim> {
         (Some(h), Some(&(m, s))) => Claim {
             area: tank,
             claim: claim.into(),
-            paper: "std 10.84 vs ≤ 5.15".into(),
+            paper: paper_spread.clone(),
             simulation: format!("std {:.2}; largest: {} {s:.2}", h.reward[1], label(m)),
             verdict: verdict(m == "cppo-pid-h"),
         },
-        _ => missing(tank, claim, "std 10.84"),
+        _ => missing(tank, claim, &paper_spread),
     });
     let claim = "Without the cycle loss the cost rises";
     out.push(match (cost("acppo-pid-no-cycle"), cost("acppo-pid")) {
@@ -261,16 +266,16 @@ pub fn claims(r: &Results) -> Vec<Claim> {
             Some((verdict, ci)) => Claim {
                 area: tank,
                 claim: claim.into(),
-                paper: "0.271 vs 0.235".into(),
+                paper: format!("{:.3} vs {:.3}", paper::cost("acppo-pid-no-cycle"), paper::cost("acppo-pid")),
                 simulation: format!(
                     "{n:.3} vs {a:.3}: {}",
                     seeds_note(&ci, 3, (seeds("acppo-pid-no-cycle"), seeds("acppo-pid")))
                 ),
                 verdict,
             },
-            None => missing(tank, claim, "0.271 vs 0.235"),
+            None => missing(tank, claim, &format!("{:.3} vs {:.3}", paper::cost("acppo-pid-no-cycle"), paper::cost("acppo-pid"))),
         },
-        _ => missing(tank, claim, "0.271 vs 0.235"),
+        _ => missing(tank, claim, &format!("{:.3} vs {:.3}", paper::cost("acppo-pid-no-cycle"), paper::cost("acppo-pid"))),
     });
     let claim = "Without asymmetric clipping the reward drops";
     out.push(match (reward("acppo-pid-no-asym"), reward("acppo-pid")) {
@@ -278,16 +283,16 @@ pub fn claims(r: &Results) -> Vec<Claim> {
             Some((verdict, ci)) => Claim {
                 area: tank,
                 claim: claim.into(),
-                paper: "38.66 vs 45.19".into(),
+                paper: format!("{:.2} vs {:.2}", paper::reward("acppo-pid-no-asym"), paper::reward("acppo-pid")),
                 simulation: format!(
                     "{n:.2} vs {a:.2}: {}",
                     seeds_note(&ci, 2, (seeds("acppo-pid-no-asym"), seeds("acppo-pid")))
                 ),
                 verdict,
             },
-            None => missing(tank, claim, "38.66 vs 45.19"),
+            None => missing(tank, claim, &format!("{:.2} vs {:.2}", paper::reward("acppo-pid-no-asym"), paper::reward("acppo-pid"))),
         },
-        _ => missing(tank, claim, "38.66 vs 45.19"),
+        _ => missing(tank, claim, &format!("{:.2} vs {:.2}", paper::reward("acppo-pid-no-asym"), paper::reward("acppo-pid"))),
     });
     let claim = "Without IL, the episodes do not suffice to find a good paddling motion";
     out.push(match (reward("acppo-pid-no-il"), reward("acppo-pid")) {
@@ -311,16 +316,16 @@ pub fn claims(r: &Results) -> Vec<Claim> {
         (Some(rb), Some(cb)) => Claim {
             area: tank,
             claim: claim.into(),
-            paper: "26.31, cost 0.332".into(),
+            paper: format!("{:.2}, cost {:.3}", paper::reward("bf"), paper::cost("bf")),
             simulation: format!("{rb:.2} (lowest trained {trained_min:.2}), cost {cb:.3}"),
             verdict: verdict(rb < trained_min && cb > r.cost_limit),
         },
-        _ => missing(tank, claim, "26.31"),
+        _ => missing(tank, claim, &format!("{:.2}", paper::reward("bf"))),
     });
 
     // Fig. 4: distances.
     let ours = r.mean_distance("acppo-pid");
-    for (other, paper) in [("cppo-pid", "+7 %"), ("ppo", "+8–9 %"), ("bf", "+19–20 %")] {
+    for (other, paper) in paper::DISTANCE_GAINS {
         let claim = format!("ACPPO-PID swims farther than {}", label(other));
         out.push(match (ours, r.mean_distance(other)) {
             (Some(a), Some(b)) => Claim {
@@ -337,19 +342,15 @@ pub fn claims(r: &Results) -> Vec<Claim> {
     // Fig. 5: force statistics of each method's best gait.
     let stat =
         |m: &str, f: fn(&crate::cmd::swim::SwimReport) -> f64| r.best_gait(m).and_then(|g| g.swim.as_ref()).map(f);
-    // (statistic, compared method, the paper's change, the statistic, whether ours should be higher)
-    let rows: [(&str, &str, &str, Statistic, bool); 9] = [
-        ("mean thrust", "cppo-pid", "+27 %", |s| s.mean_fx[0], true),
-        ("mean thrust", "bf", "+86 %", |s| s.mean_fx[0], true),
-        ("mean thrust", "ppo", "−24.7 %", |s| s.mean_fx[0], false),
-        ("|mean lift|", "ppo", "−20.4 %", |s| s.mean_fz[0].abs(), false),
-        ("|mean lift|", "bf", "−61.9 %", |s| s.mean_fz[0].abs(), false),
-        ("|mean lift|", "cppo-pid", "+10.3 %", |s| s.mean_fz[0].abs(), true),
-        ("lift variance", "ppo", "−55.9 %", |s| s.fz_variance[0], false),
-        ("lift variance", "bf", "−49.2 %", |s| s.fz_variance[0], false),
-        ("lift variance", "cppo-pid", "−16.7 %", |s| s.fz_variance[0], false),
-    ];
-    for (what, other, paper, f, higher) in rows {
+    // The sign of the paper's change says which way the claim goes.
+    for (what, other, paper) in paper::FORCE_CHANGES {
+        let f: Statistic = match what {
+            "mean thrust" => |s| s.mean_fx[0],
+            "|mean lift|" => |s| s.mean_fz[0].abs(),
+            "lift variance" => |s| s.fz_variance[0],
+            _ => continue,
+        };
+        let higher = paper.starts_with('+');
         let claim = format!("ACPPO-PID's {what} vs {} (best gaits)", label(other));
         out.push(match (stat("acppo-pid", f), stat(other, f)) {
             (Some(a), Some(b)) => Claim {

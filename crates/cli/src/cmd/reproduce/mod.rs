@@ -13,6 +13,7 @@
 
 mod claims;
 mod figures;
+mod paper;
 pub mod profile;
 mod settle;
 mod summary;

@@ -148,33 +148,10 @@ pub fn label(method: &str) -> &'static str {
     }
 }
 
-/// The paper's Table I (reward mean, std; cost mean, std), where it reports the method.
-pub fn paper_table_one(method: &str) -> Option<[f64; 4]> {
-    Some(match method {
-        "cppo-pid" => [39.58, 3.93, 0.249, 0.021],
-        "cppo-pid-h" => [37.10, 10.84, 0.261, 0.023],
-        "ppo-penalty" => [43.46, 3.91, 0.314, 0.021],
-        "ppo" => [48.58, 5.15, 0.391, 0.039],
-        "acppo-pid" => [45.19, 3.83, 0.235, 0.019],
-        "acppo-pid-no-cycle" => [43.35, 5.92, 0.271, 0.027],
-        "acppo-pid-no-asym" => [38.66, 5.56, 0.212, 0.026],
-        "bf" => [26.31, 1.02, 0.332, 0.008],
-        _ => return None,
-    })
+/// Order of Table I in the paper; the run without IL, which it does not list, comes last.
+fn table_order() -> impl Iterator<Item = &'static str> {
+    super::paper::TABLE_ONE.iter().map(|(m, _)| *m).chain(["acppo-pid-no-il"])
 }
-
-/// Order of Table I in the paper; methods it does not list come last.
-const TABLE_ORDER: [&str; 9] = [
-    "cppo-pid",
-    "cppo-pid-h",
-    "ppo-penalty",
-    "ppo",
-    "acppo-pid",
-    "acppo-pid-no-cycle",
-    "acppo-pid-no-asym",
-    "bf",
-    "acppo-pid-no-il",
-];
 
 /// The bootstrap every interval of the report uses: 2000 resamples, 95 %, seed 0.
 pub const BOOTSTRAP: BootstrapConfig = BootstrapConfig { reps: 2000, confidence: 0.95, seed: 0 };
@@ -226,8 +203,7 @@ pub const SLOPE_METHODS: [&str; 7] =
     ["ppo", "ppo-penalty", "cppo-pid", "cppo-pid-h", "acppo-pid", "acppo-pid-no-cycle", "acppo-pid-no-asym"];
 
 fn equal_cost_rows(r: &Results, beta: f64) -> Vec<Vec<String>> {
-    TABLE_ORDER
-        .iter()
+    table_order()
         .filter(|m| SLOPE_METHODS.contains(m))
         .filter_map(|m| r.method(m))
         .filter_map(|m| {
@@ -252,8 +228,7 @@ pub fn interval(ci: &ConfidenceInterval, digits: usize) -> String {
 }
 
 fn statistics_rows(r: &Results) -> Vec<Vec<String>> {
-    TABLE_ORDER
-        .iter()
+    table_order()
         .filter_map(|m| r.method(m))
         .filter_map(|m| {
             let (rm, ri, rc) = seed_summary(&m.seed_rewards())?;
@@ -277,11 +252,10 @@ fn pm(x: [f64; 2], digits: usize) -> String {
 }
 
 fn table_one_rows(r: &Results) -> Vec<Vec<String>> {
-    TABLE_ORDER
-        .iter()
+    table_order()
         .filter_map(|m| r.method(m))
         .map(|m| {
-            let paper = paper_table_one(&m.method)
+            let paper = super::paper::table_one(&m.method)
                 .map(|p| (pm([p[0], p[1]], 2), pm([p[2], p[3]], 3)))
                 .unwrap_or(("excluded".into(), "excluded".into()));
             vec![
