@@ -101,9 +101,9 @@ pub fn apply<T: Serialize + DeserializeOwned>(value: &T, overrides: &[Override])
             inserted.push(o);
         }
     }
-    let result: T = toml::Value::Table(root).try_into().map_err(|e: toml::de::Error| {
-        OverrideError::Invalid(e.message().to_string())
-    })?;
+    let result: T = toml::Value::Table(root)
+        .try_into()
+        .map_err(|e: toml::de::Error| OverrideError::Invalid(e.message().to_string()))?;
     if !inserted.is_empty() {
         // A type without `deny_unknown_fields` ignores a key it does not know: catch it by
         // looking for the key in the result's own TOML form.

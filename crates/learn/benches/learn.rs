@@ -42,7 +42,7 @@ fn observation(rng: &mut ChaCha8Rng) -> Observation {
 fn runner() -> PolicyRunner {
     let cfg = PpoConfig::default();
     let agent = Agent::new(&cfg.network, 0, &training_device());
-    PolicyRunner::new(&agent.policy, ObsNormalizer::identity(NormalizerMode::Fixed), cfg.network.bands())
+    PolicyRunner::new(&agent.policy, ObsNormalizer::identity(NormalizerMode::Fixed), cfg.network.bands()).unwrap()
 }
 
 fn percentiles() {
@@ -99,7 +99,7 @@ fn benches(c: &mut Criterion) {
     };
     g.bench_function("update_360_steps", |bch| {
         bch.iter(|| {
-            let (a, stats) = ppo_update(agent.clone(), &mut opt, &b, &s, &mut masks, &mut rng);
+            let (a, stats) = ppo_update(agent.clone(), &mut opt, &b, &s, &mut masks, &mut rng).unwrap();
             agent = a;
             black_box(stats)
         })

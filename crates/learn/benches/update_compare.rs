@@ -45,8 +45,8 @@ fn inference(engine: &str) {
     let agent = Agent::new(&cfg.network, 0, &training_device());
     let norm = ObsNormalizer::identity(NormalizerMode::Fixed);
     let mut runner = match engine {
-        "burn" => PolicyRunner::new_burn(&agent.policy, norm, cfg.network.bands()),
-        _ => PolicyRunner::new(&agent.policy, norm, cfg.network.bands()),
+        "burn" => PolicyRunner::new_burn(&agent.policy, norm, cfg.network.bands()).unwrap(),
+        _ => PolicyRunner::new(&agent.policy, norm, cfg.network.bands()).unwrap(),
     };
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut obs = || {
@@ -107,7 +107,7 @@ fn main() {
     for rep in 0..reps + 3 {
         let start = Instant::now();
         let (a, st) = match engine.as_str() {
-            "burn" => ppo_update(agent.clone(), &mut opt, &b, &s, &mut masks, &mut rng),
+            "burn" => ppo_update(agent.clone(), &mut opt, &b, &s, &mut masks, &mut rng).unwrap(),
             _ => native.update(agent.clone(), &mut opt, &b, &s, &mut rng).unwrap_or_else(|e| panic!("{e}")),
         };
         let elapsed = start.elapsed().as_secs_f64() * 1e3;

@@ -66,6 +66,14 @@ pub enum LearnError {
         /// Size received.
         got: usize,
     },
+    /// A tensor's values could not be read back from the backend.
+    #[error("cannot read the values of {what}: {reason}")]
+    TensorRead {
+        /// Which tensor.
+        what: &'static str,
+        /// The backend's message.
+        reason: String,
+    },
     /// A file could not be read or written.
     #[error("I/O error on {path}: {source}", path = .path.display())]
     Io {

@@ -57,7 +57,7 @@ pub struct ModelSnapshot {
 
 impl ModelSnapshot {
     /// A runner for single-window inference with this model's policy.
-    pub fn runner(&self) -> PolicyRunner {
+    pub fn runner(&self) -> Result<PolicyRunner> {
         PolicyRunner::new(&self.agent.policy, self.normalizer.clone(), self.network.bands())
     }
 

@@ -12,6 +12,7 @@
 use crate::agent::inference_device;
 use crate::error::{LearnError, Result};
 use crate::native::{NativeNet, StepState};
+use crate::nets::params::read_f32;
 use crate::nets::{PolicyNet, StepCache};
 use crate::normalize::ObsNormalizer;
 use burn::module::Module;
@@ -38,7 +39,7 @@ pub struct PolicyRunner {
 impl PolicyRunner {
     /// A runner for `policy` (copied to the inference device) whose encoder layers use the
     /// causal `bands` (see [`crate::net_config::NetworkConfig::bands`]).
-    pub fn new(policy: &PolicyNet, normalizer: ObsNormalizer, bands: Vec<usize>) -> Self {
+    pub fn new(policy: &PolicyNet, normalizer: ObsNormalizer, bands: Vec<usize>) -> Result<Self> {
         let engine = match NativeNet::of_policy(policy, &bands) {
             Ok(net) => StepEngine::Native { net: Box::new(net), state: Box::default() },
             Err(reason) => {
@@ -50,7 +51,7 @@ impl PolicyRunner {
     }
 
     /// A runner on burn's incremental pass, the reference the native step is tested against.
-    pub fn new_burn(policy: &PolicyNet, normalizer: ObsNormalizer, bands: Vec<usize>) -> Self {
+    pub fn new_burn(policy: &PolicyNet, normalizer: ObsNormalizer, bands: Vec<usize>) -> Result<Self> {
         Self::with_engine(policy, normalizer, Self::burn_engine(policy, bands))
     }
 
@@ -64,14 +65,14 @@ impl PolicyRunner {
         }
     }
 
-    fn with_engine(policy: &PolicyNet, normalizer: ObsNormalizer, engine: StepEngine) -> Self {
-        let v = policy.log_std.val().into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default();
-        let mut action_std = [0.0; ACT_DIM];
-        for (k, sk) in action_std.iter_mut().enumerate() {
-            *sk = v.get(k).map(|l| (*l as f64).exp()).unwrap_or(0.0);
+    fn with_engine(policy: &PolicyNet, normalizer: ObsNormalizer, engine: StepEngine) -> Result<Self> {
+        let v = read_f32(policy.log_std.val(), "the policy's log-std")?;
+        if v.len() != ACT_DIM {
+            return Err(LearnError::Shape { what: "the policy's log-std", expected: ACT_DIM, got: v.len() });
         }
+        let action_std = std::array::from_fn(|k| (v[k] as f64).exp());
         let std = normalizer.std();
-        PolicyRunner { engine, action_std, normalizer, std, row: Vec::with_capacity(OBS_DIM) }
+        Ok(PolicyRunner { engine, action_std, normalizer, std, row: Vec::with_capacity(OBS_DIM) })
     }
 
     /// Forgets the episode's observations.
@@ -109,7 +110,7 @@ impl PolicyRunner {
             StepEngine::Burn { policy, cache, bands, device } => {
                 let x = Tensor::<3>::from_data(TensorData::new(self.row.clone(), [1, 1, OBS_DIM]), &*device);
                 let out = policy.mean_step(x, cache, bands);
-                let v = out.into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default();
+                let v = read_f32(out, "the policy's mean action")?;
                 for (m, &o) in mean.iter_mut().zip(&v) {
                     *m = f64::from(o);
                 }

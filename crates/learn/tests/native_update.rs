@@ -86,7 +86,7 @@ fn compare(cfg: &PpoConfig, period: usize, seg: std::ops::Range<usize>, seed: u6
     let batch = episode(&agent, cfg, period, seed + 100);
     let s = UpdateSettings::from_config(cfg);
     let mut masks = MaskCache::new(cfg.network.bands(), &training_device());
-    let (lb, gb) = segment_gradients(&agent, &batch, seg.clone(), &s, &mut masks);
+    let (lb, gb) = segment_gradients(&agent, &batch, seg.clone(), &s, &mut masks).unwrap();
     let mut engine = NativeEngine::new(&cfg.network, 1);
     let (ln, gn) = engine.segment_gradients(&agent, &optimizers(cfg), &batch, seg.clone(), &s).unwrap();
     let what = format!("cycle {:?}, clip {:?}, H {period}, segment {seg:?}", cfg.cycle_loss, cfg.step_clip);
@@ -152,7 +152,8 @@ fn a_whole_update_moves_the_weights_as_burns_does() {
     let s = UpdateSettings::from_config(&cfg);
     let mut masks = MaskCache::new(cfg.network.bands(), &training_device());
     let (mut ob, mut on) = (optimizers(&cfg), optimizers(&cfg));
-    let (ab, sb) = ppo_update(agent.clone(), &mut ob, &batch, &s, &mut masks, &mut ChaCha8Rng::seed_from_u64(9));
+    let (ab, sb) =
+        ppo_update(agent.clone(), &mut ob, &batch, &s, &mut masks, &mut ChaCha8Rng::seed_from_u64(9)).unwrap();
     let mut engine = NativeEngine::new(&cfg.network, 1);
     let (an, sn) = engine.update(agent.clone(), &mut on, &batch, &s, &mut ChaCha8Rng::seed_from_u64(9)).unwrap();
     assert_eq!(sb.minibatches, sn.minibatches);
@@ -181,7 +182,7 @@ fn results_do_not_depend_on_the_number_of_threads() {
         let mut opt = optimizers(&cfg);
         let mut e = NativeEngine::new(&cfg.network, threads);
         let (a, st) = e.update(agent.clone(), &mut opt, &batch, &s, &mut ChaCha8Rng::seed_from_u64(13)).unwrap();
-        (collect_params(&a), opt.policy.to_named(), opt.cost_critic.to_named(), st)
+        (collect_params(&a), opt.policy.to_named().unwrap(), opt.cost_critic.to_named().unwrap(), st)
     };
     let one = run(1);
     for threads in [2, 3] {
@@ -197,8 +198,8 @@ fn native_control_steps_equal_burns_incremental_pass() {
     let cfg = PpoConfig::default();
     let agent = Agent::new(&cfg.network, 21, &training_device());
     let norm = ObsNormalizer::identity(NormalizerMode::Fixed);
-    let mut native = PolicyRunner::new(&agent.policy, norm.clone(), cfg.network.bands());
-    let mut burn = PolicyRunner::new_burn(&agent.policy, norm, cfg.network.bands());
+    let mut native = PolicyRunner::new(&agent.policy, norm.clone(), cfg.network.bands()).unwrap();
+    let mut burn = PolicyRunner::new_burn(&agent.policy, norm, cfg.network.bands()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(22);
     let mut worst = 0.0f64;
     let mut scale = 0.0f64;

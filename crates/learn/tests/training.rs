@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{demonstrations, Oscillator};
+use common::{demonstrations, Oscillator, Push};
 use safeswim_learn::checkpoint;
 use safeswim_learn::config::{CostHandling, PpoConfig, StepClip, UpdateEngine};
 use safeswim_learn::eval::{evaluate, inference_episode};
@@ -127,6 +127,28 @@ fn every_preset_knob_shows_in_the_logs() {
     }
 }
 
+/// PPO from scratch on a task with a known answer (the reward is the hip action itself): the
+/// return must rise. Every other test would pass with the surrogate's or the advantage's sign
+/// flipped; this one would not.
+#[test]
+fn ppo_learns_a_toy_task_its_return_rises() {
+    let mut cfg = Preset::Ppo.apply(small_config(3));
+    cfg.il_init = false;
+    cfg.episodes = 12;
+    cfg.epochs = 4;
+    cfg.eval_every = 0;
+    // Exploration wide enough to find the gradient from scratch in a few episodes.
+    cfg.network.log_std_init = -1.0;
+    let mut t = Trainer::new(cfg, Initialization::Scratch).unwrap();
+    let mut env = Push(Oscillator::new(STEPS));
+    let returns: Vec<f64> = (0..12).map(|_| t.run_episode(&mut env).unwrap().ep_ret).collect();
+    let first = returns[..3].iter().sum::<f64>() / 3.0;
+    let last = returns[9..].iter().sum::<f64>() / 3.0;
+    // The best return is STEPS (full hip action every step); a learner must close a good part
+    // of the gap from where it started.
+    assert!(last > first + 0.25 * (STEPS as f64 - first), "returns did not rise: {returns:?}");
+}
+
 #[test]
 fn same_seed_same_numbers_and_another_seed_other_numbers() {
     let cfg = small_config(7);
@@ -194,9 +216,12 @@ fn periodic_evaluation_is_the_mean_action_episode_and_changes_no_training_number
         let log = without_times(t.run_episode(&mut env).unwrap());
         if (k + 1) % 2 == 0 {
             // An independent evaluation of the model as it stands after this update.
-            let trace =
-                inference_episode(&mut t.model().runner(), &mut Oscillator::new(STEPS), periodic_eval_env_seed(5, k))
-                    .unwrap();
+            let trace = inference_episode(
+                &mut t.model().runner().unwrap(),
+                &mut Oscillator::new(STEPS),
+                periodic_eval_env_seed(5, k),
+            )
+            .unwrap();
             let cost = CostModel::new(every_2.cycle_detection, every_2.fallback_period_steps).evaluate(&trace.fz);
             assert_eq!(log.eval_ep_ret, trace.episode_reward, "episode {k}");
             assert_eq!(log.eval_ep_cost, cost.total());
@@ -247,7 +272,7 @@ fn imitation_clones_the_demonstrations_and_round_trips_through_a_file() {
     assert!(last < 0.2 * first, "BC loss {first} → {last}");
 
     // The runner reproduces the demonstrated actions from the demonstrated observations.
-    let mut runner = model.runner();
+    let mut runner = model.runner().unwrap();
     let d = &demos.demos[0];
     let mut err = 0.0;
     for (o, a) in d.observations.iter().zip(&d.actions) {
@@ -264,7 +289,7 @@ fn imitation_clones_the_demonstrations_and_round_trips_through_a_file() {
     let back = ModelSnapshot::load(&p).unwrap();
     assert_eq!(back.agent.to_named(), model.agent.to_named());
     assert_eq!(back.normalizer, model.normalizer);
-    let mut r2 = back.runner();
+    let mut r2 = back.runner().unwrap();
     runner.reset();
     for o in d.observations.iter().take(20) {
         assert_eq!(runner.mean_action(&observation(o)).unwrap(), r2.mean_action(&observation(o)).unwrap());
@@ -285,8 +310,8 @@ fn evaluation_uses_the_mean_action_and_is_reproducible() {
     let cfg = small_config(6);
     let model = model_for(&cfg);
     let mut env = Oscillator::new(STEPS);
-    let a = evaluate(&mut model.runner(), &mut env, 3, 42, cfg.cycle_detection, 40).unwrap();
-    let b = evaluate(&mut model.runner(), &mut env, 3, 42, cfg.cycle_detection, 40).unwrap();
+    let a = evaluate(&mut model.runner().unwrap(), &mut env, 3, 42, cfg.cycle_detection, 40).unwrap();
+    let b = evaluate(&mut model.runner().unwrap(), &mut env, 3, 42, cfg.cycle_detection, 40).unwrap();
     assert_eq!(a, b);
     assert_eq!(a.rollouts.len(), 3);
     assert!(a.rollouts.iter().all(|r| r.steps == STEPS));

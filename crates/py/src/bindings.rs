@@ -6,13 +6,13 @@
 //! Every step releases the GIL while Rust runs.
 
 use crate::batch::TankBatch;
-use safeswim_core::overrides::{apply, Override};
 use crate::quad::{quad_observation_bounds, ActionMode, QuadCore, QuadStepOut};
 use crate::tank::{observation_bounds, StepError, TankConfig, TankCore, TankStep};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use safeswim_core::online_cycle::OnlineCycleConfig;
+use safeswim_core::overrides::{apply, Override};
 use safeswim_core::spectrum::{CycleDetectionConfig, CycleDetector, CycleMethod};
 use safeswim_sim::{QuadrupedParams, TowingTankParams};
 

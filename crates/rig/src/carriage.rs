@@ -4,7 +4,7 @@
 //! person at a switch), so each hook is either a shell command that must exit 0, an operator
 //! prompt answered with Enter, or nothing.
 
-use crate::devices::Carriage;
+use crate::devices::{Carriage, CarriageError};
 use serde::{Deserialize, Serialize};
 use std::io::BufRead;
 use std::process::Command;
@@ -25,20 +25,20 @@ pub enum Hook {
 
 impl Hook {
     /// Runs the hook; `what` names it in errors.
-    pub fn run(&self, what: &str) -> Result<(), String> {
+    pub fn run(&self, what: &'static str) -> Result<(), CarriageError> {
         match self {
             Hook::None => Ok(()),
             Hook::Command(cmd) => {
                 tracing::info!(hook = what, command = %cmd, "carriage");
-                let status = Command::new("sh")
-                    .arg("-c")
-                    .arg(cmd)
-                    .status()
-                    .map_err(|e| format!("carriage {what}: cannot run `{cmd}`: {e}"))?;
+                let status = Command::new("sh").arg("-c").arg(cmd).status().map_err(|source| CarriageError::Spawn {
+                    action: what,
+                    command: cmd.clone(),
+                    source,
+                })?;
                 if status.success() {
                     Ok(())
                 } else {
-                    Err(format!("carriage {what}: `{cmd}` failed ({status})"))
+                    Err(CarriageError::Failed { action: what, command: cmd.clone(), status })
                 }
             }
             Hook::Prompt(msg) => {
@@ -47,7 +47,7 @@ impl Hook {
                 std::io::stdin()
                     .lock()
                     .read_line(&mut line)
-                    .map_err(|e| format!("carriage {what}: no answer from the operator: {e}"))?;
+                    .map_err(|source| CarriageError::NoAnswer { action: what, source })?;
                 Ok(())
             }
         }
@@ -68,17 +68,17 @@ pub struct HookCarriage {
 }
 
 impl Carriage for HookCarriage {
-    fn return_to_start(&mut self) -> Result<(), String> {
+    fn return_to_start(&mut self) -> Result<(), CarriageError> {
         self.return_hook.run("return")
     }
 
-    fn start(&mut self) -> Result<(), String> {
+    fn start(&mut self) -> Result<(), CarriageError> {
         self.start_hook.run("start")?;
         std::thread::sleep(self.spin_up);
         Ok(())
     }
 
-    fn stop(&mut self) -> Result<(), String> {
+    fn stop(&mut self) -> Result<(), CarriageError> {
         self.stop_hook.run("stop")
     }
 }
@@ -108,6 +108,7 @@ mod tests {
     fn command_hook_reports_failure() {
         assert!(Hook::Command("true".into()).run("start").is_ok());
         let e = Hook::Command("exit 3".into()).run("stop").unwrap_err();
-        assert!(e.contains("stop") && e.contains("exit 3"), "{e}");
+        assert!(matches!(&e, CarriageError::Failed { action: "stop", status, .. } if status.code() == Some(3)), "{e}");
+        assert!(e.to_string().contains("exit 3"), "{e}");
     }
 }

@@ -55,12 +55,59 @@ pub trait ForceTorqueSensor: Send {
     fn stats(&self) -> SensorStats;
 }
 
+/// Why a carriage action failed. `action` is `"return"`, `"start"` or `"stop"`.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CarriageError {
+    /// A command hook could not be started.
+    #[error("carriage {action}: cannot run `{command}`: {source}")]
+    Spawn {
+        /// The action.
+        action: &'static str,
+        /// The shell command.
+        command: String,
+        /// Why it could not start.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A command hook exited with a failure status.
+    #[error("carriage {action}: `{command}` failed ({status})")]
+    Failed {
+        /// The action.
+        action: &'static str,
+        /// The shell command.
+        command: String,
+        /// Its exit status.
+        status: std::process::ExitStatus,
+    },
+    /// An operator prompt got no answer (stdin closed or unreadable).
+    #[error("carriage {action}: no answer from the operator: {source}")]
+    NoAnswer {
+        /// The action.
+        action: &'static str,
+        /// The read error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A lab's own carriage driver failed.
+    #[error("carriage {action}: {source}")]
+    Device {
+        /// The action.
+        action: &'static str,
+        /// The driver's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+}
+
 /// The towing carriage: started before an episode, stopped after it, returned between runs.
+/// A lab with its own carriage controller implements this and reports failures as
+/// [`CarriageError::Device`].
 pub trait Carriage: Send {
     /// Brings the carriage back to the start of the tank (blocking).
-    fn return_to_start(&mut self) -> Result<(), String>;
+    fn return_to_start(&mut self) -> Result<(), CarriageError>;
     /// Starts the tow (returns once at speed).
-    fn start(&mut self) -> Result<(), String>;
+    fn start(&mut self) -> Result<(), CarriageError>;
     /// Stops the tow.
-    fn stop(&mut self) -> Result<(), String>;
+    fn stop(&mut self) -> Result<(), CarriageError>;
 }

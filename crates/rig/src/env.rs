@@ -103,16 +103,26 @@ impl RigEnv {
     /// calibration from the sensor when the file gives none) and the carriage hooks.
     pub fn open(cfg: RigConfig) -> Result<RigEnv, RigError> {
         let (bus, sensor, carriage) = open_devices(&cfg)?;
-        Ok(Self::with_devices(cfg, bus, sensor, carriage))
+        Self::with_devices(cfg, bus, sensor, carriage)
     }
 
-    /// A rig over devices the caller built (other buses, other sensors, test doubles).
+    /// A rig over devices the caller built (other buses, other sensors, test doubles). The
+    /// configuration is validated first (a hand-built one may have a zero rate, say), and the
+    /// sensor must stream at the rate it names.
     pub fn with_devices(
         cfg: RigConfig,
         bus: Box<dyn ServoBus>,
         sensor: Box<dyn ForceTorqueSensor>,
         carriage: Box<dyn Carriage>,
-    ) -> RigEnv {
+    ) -> Result<RigEnv, RigError> {
+        cfg.validate()?;
+        let rate = sensor.rate_hz();
+        if rate != cfg.sensor.rate_hz {
+            return Err(RigError::Invalid(format!(
+                "the sensor streams at {rate} Hz but sensor.rate_hz is {} Hz",
+                cfg.sensor.rate_hz
+            )));
+        }
         let period = Duration::from_secs_f64(1.0 / cfg.control.rate_hz);
         let report = RigReport {
             timing: LoopStats::new(period).report(),
@@ -125,7 +135,7 @@ impl RigEnv {
             safe_stops: 0,
             last_safe_stop: None,
         };
-        RigEnv {
+        Ok(RigEnv {
             supervisor: Supervisor::new(cfg.limits, cfg.max_step()),
             chain: ForceChain::new(
                 &cfg.filter,
@@ -154,7 +164,7 @@ impl RigEnv {
             sensor,
             carriage,
             clock: Box::new(MonotonicClock::default()),
-        }
+        })
     }
 
     /// The configuration in use.

@@ -1,6 +1,7 @@
 //! The rig's error type.
 
 use crate::config::ConfigError;
+use crate::devices::CarriageError;
 use crate::dxl::DxlError;
 use crate::rdt::RdtError;
 
@@ -14,6 +15,9 @@ pub enum RigError {
     /// The force/torque sensor.
     #[error(transparent)]
     Rdt(#[from] RdtError),
+    /// The carriage.
+    #[error(transparent)]
+    Carriage(#[from] CarriageError),
     /// The configuration.
     #[error(transparent)]
     Config(#[from] ConfigError),

@@ -33,6 +33,7 @@ pub mod dxl;
 pub mod emulator;
 pub mod env;
 pub mod error;
+pub mod fd;
 pub mod rdt;
 pub mod serial;
 pub mod signal;

@@ -283,3 +283,42 @@ fn the_emulated_servo_watchdog_stops_a_silent_host() {
     bus.set_watchdog(Duration::ZERO).unwrap();
     bus.write(id, GOAL_POSITION, &goal).unwrap();
 }
+
+/// The emulated sensor serves on the address its config names, as a real Net F/T serves on its
+/// own (clients that hard-code the port reach it); a named port that is taken is refused.
+#[test]
+fn the_emulated_sensor_serves_on_the_configured_address() {
+    let free = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap();
+    let mut cfg = test_config();
+    cfg.sensor.address = free.to_string();
+    let faults = std::sync::Arc::new(safeswim_rig::emulator::Faults::default());
+    let emu = safeswim_rig::emulator::Emulator::start(&cfg, support::tank_plant(4), faults.clone()).unwrap();
+    assert_eq!(emu.rdt_addr(), free);
+    assert_eq!(emu.rig_config().sensor.address, free.to_string());
+    // The port is now the emulator's: a second one on the same address cannot start.
+    let err = safeswim_rig::emulator::Emulator::start(&cfg, support::tank_plant(5), faults).unwrap_err();
+    assert!(err.to_string().contains(&free.to_string()), "{err}");
+}
+
+/// A rig over devices the caller built checks the configuration it is given: a hand-built one
+/// with a zero control rate, or one whose sensor rate differs from the sensor's, is refused by
+/// name instead of dividing by zero later.
+#[test]
+fn a_rig_over_given_devices_refuses_a_bad_config() {
+    let cfg = test_config();
+    let faults = std::sync::Arc::new(safeswim_rig::emulator::Faults::default());
+    let emu = safeswim_rig::emulator::Emulator::start(&cfg, support::tank_plant(6), faults).unwrap();
+    let good = emu.rig_config();
+    let mut zero_rate = good.clone();
+    zero_rate.control.rate_hz = 0.0;
+    let (bus, sensor, carriage) = safeswim_rig::env::open_devices(&good).unwrap();
+    let err = safeswim_rig::RigEnv::with_devices(zero_rate, bus, sensor, carriage).unwrap_err();
+    assert!(err.to_string().contains("control.rate_hz"), "{err}");
+    let mut other_rate = good.clone();
+    other_rate.sensor.rate_hz = 500.0;
+    let (bus, sensor, carriage) = safeswim_rig::env::open_devices(&good).unwrap();
+    let err = safeswim_rig::RigEnv::with_devices(other_rate, bus, sensor, carriage).unwrap_err();
+    assert!(err.to_string().contains("500"), "{err}");
+    let (bus, sensor, carriage) = safeswim_rig::env::open_devices(&good).unwrap();
+    assert!(safeswim_rig::RigEnv::with_devices(good, bus, sensor, carriage).is_ok());
+}

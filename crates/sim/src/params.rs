@@ -508,7 +508,9 @@ impl TowingTankParams {
         if s.tare && s.tare_samples == 0 {
             return Err(invalid("sensor.tare_samples", "must be at least 1 when tare is on"));
         }
-        self.filter.validate(self.timing.sensor_rate_hz as f64).map_err(|e| invalid(&format!("filter.{}", e.key), e.reason))?;
+        self.filter
+            .validate(self.timing.sensor_rate_hz as f64)
+            .map_err(|e| invalid(&format!("filter.{}", e.key), e.reason))?;
         Ok(())
     }
 }

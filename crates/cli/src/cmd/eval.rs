@@ -47,7 +47,7 @@ pub fn evaluate_run(
     let log_dir = dir.root().join("rig-eval-log");
     let mut env = make_any_env(&params, rig.as_ref(), info.phase_clock_hz, info.reset_pose, Some(&log_dir))?;
     let model = ModelSnapshot::load(&dir.checkpoint()).context("loading the checkpoint")?;
-    let mut runner = model.runner();
+    let mut runner = model.runner()?;
     let report = evaluate(&mut runner, &mut env, rollouts, seed, cfg.cycle_detection, cfg.fallback_period_steps)
         .context("evaluation failed");
     env.write_report(&dir.root().join("rig_eval_report.json"))?;

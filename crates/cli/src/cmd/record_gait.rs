@@ -48,7 +48,7 @@ pub fn record_run(run_dir: &Path, seed: u64) -> Result<GaitPrimitive> {
     let params = dir.read_params()?;
     let mut env = make_env(&params, info.phase_clock_hz, info.reset_pose)?;
     let model = ModelSnapshot::load(&dir.checkpoint()).context("loading the checkpoint")?;
-    let mut runner = model.runner();
+    let mut runner = model.runner()?;
     let trace = inference_episode(&mut runner, &mut env, eval_env_seed(seed, 0)).context("recording episode")?;
     let source = format!("{} seed {} ({})", info.algo, info.seed, run_dir.display());
     extract_cycle(&trace.commands, params.timing.control_rate_hz as f64, source)

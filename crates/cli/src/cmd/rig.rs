@@ -2,11 +2,11 @@
 
 use crate::inputs::load_params;
 use crate::rig_env::{load_rig, open_rig};
-use safeswim_sim::TankPlant;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use safeswim_core::{Action, Env};
 use safeswim_rig::emulator::{Emulator, Faults};
+use safeswim_sim::TankPlant;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;

@@ -23,8 +23,8 @@ struct FlatAdam {
 }
 
 impl FlatAdam {
-    fn from_adam(adam: &Adam, layout: &Layout) -> Self {
-        let (step, named) = adam.to_named();
+    fn from_adam(adam: &Adam, layout: &Layout) -> Result<Self, String> {
+        let (step, named) = adam.to_named().map_err(|e| e.to_string())?;
         let mut m = vec![0.0; layout.len()];
         let mut v = vec![0.0; layout.len()];
         for (name, at, shape) in layout.tensors() {
@@ -37,7 +37,7 @@ impl FlatAdam {
                 }
             }
         }
-        FlatAdam { m, v, step, config: adam.config() }
+        Ok(FlatAdam { m, v, step, config: adam.config() })
     }
 
     fn to_adam(&self, layout: &Layout) -> Result<Adam, String> {
@@ -217,18 +217,18 @@ impl NativeEngine {
     /// Loads the agent's weights and the optimisers' moments into the workers.
     fn load(&mut self, agent: &Agent, opt: &Optimizers) -> Result<(), String> {
         let mut old = self.workers.take();
-        let mut make = |i: usize, net: NativeNet, adam: &Adam| -> Worker {
+        let mut make = |i: usize, net: NativeNet, adam: &Adam| -> Result<Worker, String> {
             let (tape, d_out) = match old.as_mut() {
                 Some(w) => (std::mem::take(&mut w[i].tape), std::mem::take(&mut w[i].d_out)),
                 None => (Tape::default(), Vec::new()),
             };
-            let (grad, adam) = (vec![0.0; net.layout.len()], FlatAdam::from_adam(adam, &net.layout));
-            Worker { grad, adam, net, tape, d_out }
+            let (grad, adam) = (vec![0.0; net.layout.len()], FlatAdam::from_adam(adam, &net.layout)?);
+            Ok(Worker { grad, adam, net, tape, d_out })
         };
         let p = NativeNet::of_policy(&agent.policy, &self.bands)?;
         let r = NativeNet::of_critic(&agent.reward_critic, &self.bands)?;
         let c = NativeNet::of_critic(&agent.cost_critic, &self.bands)?;
-        self.workers = Some([make(0, p, &opt.policy), make(1, r, &opt.reward_critic), make(2, c, &opt.cost_critic)]);
+        self.workers = Some([make(0, p, &opt.policy)?, make(1, r, &opt.reward_critic)?, make(2, c, &opt.cost_critic)?]);
         Ok(())
     }
 

@@ -65,6 +65,20 @@ impl ModuleVisitor for Collector {
     }
 }
 
+/// The values of `t` as f32. Reading back can fail only for a backend that cannot hand its
+/// data over; that is an error naming `what`, never an empty vector standing in for the data.
+pub fn read_f32<const D: usize>(t: Tensor<D>, what: &'static str) -> crate::error::Result<Vec<f32>> {
+    t.into_data()
+        .convert::<f32>()
+        .try_to_vec::<f32>()
+        .map_err(|e| crate::error::LearnError::TensorRead { what, reason: format!("{e:?}") })
+}
+
+/// The values of `t` as f64 (see [`read_f32`]).
+pub fn read_f64<const D: usize>(t: Tensor<D>, what: &'static str) -> crate::error::Result<Vec<f64>> {
+    Ok(read_f32(t, what)?.into_iter().map(f64::from).collect())
+}
+
 /// Every float parameter of `module`, by path.
 pub fn collect_params<M: Module>(module: &M) -> BTreeMap<String, NamedTensor> {
     let mut c = Collector { path: PathStack::default(), out: BTreeMap::new() };

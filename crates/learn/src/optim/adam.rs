@@ -11,7 +11,7 @@
 //! θ ← θ − lr · (m / (1−β₁ᵗ)) / (sqrt(v / (1−β₂ᵗ)) + ε)
 //! ```
 
-use crate::nets::params::{NamedTensor, PathStack};
+use crate::nets::params::{read_f32, NamedTensor, PathStack};
 use burn::module::{Module, ModuleMapper, Param};
 use burn::optim::GradientsParams;
 use burn::tensor::{Tensor, TensorData};
@@ -88,15 +88,15 @@ impl Adam {
     }
 
     /// The state as named tensors (`m.<path>`, `v.<path>`) and the step count, for checkpoints.
-    pub fn to_named(&self) -> (u64, BTreeMap<String, NamedTensor>) {
+    pub fn to_named(&self) -> crate::error::Result<(u64, BTreeMap<String, NamedTensor>)> {
         let mut out = BTreeMap::new();
         for (path, mo) in &self.moments {
             for (kind, t) in [("m", &mo.m), ("v", &mo.v)] {
-                let data = t.to_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default();
+                let data = read_f32(t.clone(), "Adam moments")?;
                 out.insert(format!("{kind}.{path}"), NamedTensor { shape: vec![data.len()], data });
             }
         }
-        (self.step, out)
+        Ok((self.step, out))
     }
 
     /// Rebuilds the state written by [`to_named`](Self::to_named). Every `m.` entry needs its

@@ -8,6 +8,8 @@
 //! clipped to its own global norm and stepped by its own Adam.
 
 use crate::agent::Agent;
+use crate::error::Result;
+use crate::nets::params::read_f64;
 use crate::nets::{collect_grads, MaskCache, NamedTensor};
 use crate::optim::{clip_factor, global_grad_norm, Adam};
 use crate::ppo::loss::{approx_kl, clip_fraction, constant, cycle_surrogate, step_surrogate};
@@ -160,10 +162,6 @@ fn scalar(t: Tensor<1>) -> f64 {
     t.into_scalar::<f32>() as f64
 }
 
-fn to_f64(t: Tensor<1>) -> Vec<f64> {
-    t.into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default().into_iter().map(f64::from).collect()
-}
-
 /// Loss values of one segment (the terms of [`UpdateStats`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SegmentLosses {
@@ -275,7 +273,7 @@ fn segment_graph(
     seg: &Range<usize>,
     s: &UpdateSettings,
     masks: &mut MaskCache,
-) -> SegmentGraph {
+) -> Result<SegmentGraph> {
     let device = obs_all.device();
     let (start, len) = (seg.start, seg.len());
     let ctx = start.saturating_sub(s.window - 1);
@@ -292,7 +290,7 @@ fn segment_graph(
     let logp = agent.policy.log_prob(mean, actions);
     let logp_old = c(&batch.logp_old);
     let l_step = step_surrogate(logp.clone(), logp_old.clone(), c(&batch.advantages), s.clip_eps, c(&batch.upper));
-    let log_ratio: Vec<f64> = to_f64(logp.clone().detach() - logp_old.clone());
+    let log_ratio = read_f64(logp.clone().detach() - logp_old.clone(), "log-ratios")?;
     let (l_actor, l_cyc) = match s.cycle {
         Some((eps_p, alpha)) => {
             match cycle_surrogate(logp, logp_old, &batch.advantages[seg.clone()], batch.period, eps_p) {
@@ -310,7 +308,7 @@ fn segment_graph(
     let vc = agent.cost_critic.value_sequence(x, masks).narrow(1, off, len).reshape([len]);
     let l_vr = (vr - c(&batch.returns_r)).powi_scalar(2).mean();
     let l_vc = (vc - c(&batch.returns_c)).powi_scalar(2).mean();
-    SegmentGraph {
+    Ok(SegmentGraph {
         total: l_actor.clone() + l_vr.clone() + l_vc.clone(),
         actor: l_actor,
         step: l_step,
@@ -318,7 +316,7 @@ fn segment_graph(
         vr: l_vr,
         vc: l_vc,
         log_ratio,
-    }
+    })
 }
 
 fn episode_observations(batch: &EpisodeBatch, device: &Device) -> Tensor<3> {
@@ -334,22 +332,22 @@ pub fn segment_gradients(
     seg: Range<usize>,
     s: &UpdateSettings,
     masks: &mut MaskCache,
-) -> (SegmentLosses, [BTreeMap<String, NamedTensor>; 3]) {
+) -> Result<(SegmentLosses, [BTreeMap<String, NamedTensor>; 3])> {
     let device: Device = masks.device().clone();
-    let g = segment_graph(agent, &episode_observations(batch, &device), batch, &seg, s, masks);
+    let g = segment_graph(agent, &episode_observations(batch, &device), batch, &seg, s, masks)?;
     let losses = g.losses();
     let mut grads = g.total.backward();
     let g_pi = GradientsParams::from_module(&mut grads, &agent.policy);
     let g_vr = GradientsParams::from_module(&mut grads, &agent.reward_critic);
     let g_vc = GradientsParams::from_module(&mut grads, &agent.cost_critic);
-    (
+    Ok((
         losses,
         [
             collect_grads(&agent.policy, &g_pi),
             collect_grads(&agent.reward_critic, &g_vr),
             collect_grads(&agent.cost_critic, &g_vc),
         ],
-    )
+    ))
 }
 
 /// Runs the update with burn's autodiff; returns the trained agent and its statistics.
@@ -362,10 +360,10 @@ pub fn ppo_update(
     s: &UpdateSettings,
     masks: &mut MaskCache,
     rng: &mut ChaCha8Rng,
-) -> (Agent, UpdateStats) {
+) -> Result<(Agent, UpdateStats)> {
     let device: Device = masks.device().clone();
     if batch.is_empty() {
-        return (agent, UpdateStats::default());
+        return Ok((agent, UpdateStats::default()));
     }
     let obs_all = episode_observations(batch, &device);
     let mut segments = plan_segments(batch.len(), batch.period, s.minibatch_steps);
@@ -373,7 +371,7 @@ pub fn ppo_update(
     for _ in 0..s.epochs {
         segments.shuffle(rng);
         for seg in &segments {
-            let g = segment_graph(&agent, &obs_all, batch, seg, s, masks);
+            let g = segment_graph(&agent, &obs_all, batch, seg, s, masks)?;
             let losses = g.losses();
             let mut grads = g.total.backward();
             let g_pi = GradientsParams::from_module(&mut grads, &agent.policy);
@@ -395,7 +393,7 @@ pub fn ppo_update(
             break;
         }
     }
-    (agent, tally.finish())
+    Ok((agent, tally.finish()))
 }
 
 #[cfg(test)]

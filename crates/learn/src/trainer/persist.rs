@@ -40,9 +40,9 @@ impl Trainer {
     pub fn save_checkpoint(&self, path: &Path) -> Result<()> {
         let mut tensors = Default::default();
         add_prefixed(&mut tensors, "agent", self.agent.to_named());
-        let (s0, m0) = self.opt.policy.to_named();
-        let (s1, m1) = self.opt.reward_critic.to_named();
-        let (s2, m2) = self.opt.cost_critic.to_named();
+        let (s0, m0) = self.opt.policy.to_named()?;
+        let (s1, m1) = self.opt.reward_critic.to_named()?;
+        let (s2, m2) = self.opt.cost_critic.to_named()?;
         add_prefixed(&mut tensors, "opt.policy", m0);
         add_prefixed(&mut tensors, "opt.reward_critic", m1);
         add_prefixed(&mut tensors, "opt.cost_critic", m2);

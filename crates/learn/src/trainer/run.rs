@@ -28,6 +28,7 @@ use crate::eval::inference_episode;
 use crate::log::EpisodeLog;
 use crate::model::{ActionFrame, ModelSnapshot};
 use crate::native::NativeEngine;
+use crate::nets::params::{read_f32, read_f64};
 use crate::nets::MaskCache;
 use crate::normalize::ObsNormalizer;
 use crate::optim::Adam;
@@ -258,7 +259,7 @@ impl Trainer {
         let t0 = Instant::now();
 
         // 1. Rollout.
-        let mut runner = PolicyRunner::new(&self.agent.policy, self.normalizer.clone(), self.cfg.network.bands());
+        let mut runner = PolicyRunner::new(&self.agent.policy, self.normalizer.clone(), self.cfg.network.bands())?;
         let std = runner.action_std();
         let env_err = |step, source| LearnError::Env { episode: k, step, source };
         let mut obs = env.reset(episode_env_seed(self.cfg.seed, k)).map_err(|e| env_err(0, e))?;
@@ -313,7 +314,7 @@ impl Trainer {
                     .map_err(|reason| LearnError::InvalidConfig { field: "update_engine", reason })?;
                 (pass.logp, pass.values_r, pass.values_c)
             }
-            None => self.evaluate_episode(&obs_norm, &actions, t_len),
+            None => self.evaluate_episode(&obs_norm, &actions, t_len)?,
         };
         if !(logp_old.iter().chain(&values_r).chain(&values_c).all(|v| v.is_finite())) {
             return Err(LearnError::NonFinite { what: "log-probability or value", episode: k });
@@ -362,7 +363,7 @@ impl Trainer {
                 Ok(done) => done,
                 Err(reason) => return Err(LearnError::InvalidConfig { field: "update_engine", reason }),
             },
-            None => ppo_update(agent, &mut self.opt, &batch, &settings, &mut self.masks_train, &mut self.rng_shuffle),
+            None => ppo_update(agent, &mut self.opt, &batch, &settings, &mut self.masks_train, &mut self.rng_shuffle)?,
         };
         self.agent = agent;
         if !(stats.loss_actor.is_finite() && stats.loss_vr.is_finite() && stats.loss_vc.is_finite()) {
@@ -372,8 +373,7 @@ impl Trainer {
         // 6. Normaliser, counter, log.
         self.normalizer.update(&self.buffer.observations);
         self.episode += 1;
-        let log_std: Vec<f32> =
-            self.agent.policy.log_std.val().into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default();
+        let log_std = read_f32(self.agent.policy.log_std.val(), "the policy's log-std")?;
         let entropy = log_std.iter().map(|&l| l as f64 + 0.5 * (crate::nets::policy::LN_2PI + 1.0)).sum();
         let policy_std = log_std.iter().map(|&l| (l as f64).exp()).sum::<f64>() / log_std.len().max(1) as f64;
         let time_update_s = t1.elapsed().as_secs_f64();
@@ -382,7 +382,7 @@ impl Trainer {
         let (eval_ep_ret, eval_ep_cost, eval_ep_avg_cost) = if self.cfg.eval_every > 0
             && self.episode.is_multiple_of(self.cfg.eval_every)
         {
-            let mut runner = PolicyRunner::new(&self.agent.policy, self.normalizer.clone(), self.cfg.network.bands());
+            let mut runner = PolicyRunner::new(&self.agent.policy, self.normalizer.clone(), self.cfg.network.bands())?;
             let trace =
                 inference_episode(&mut runner, env, periodic_eval_env_seed(self.cfg.seed, k)).map_err(|e| match e {
                     LearnError::Env { step, source, .. } => LearnError::Env { episode: k, step, source },
@@ -426,19 +426,21 @@ impl Trainer {
 
     /// `log π(a_t | window_t)` for `t < T` and both critics' values for `t ≤ T`, from one pass
     /// of each network over the episode.
-    fn evaluate_episode(&mut self, obs_norm: &[f32], actions: &[f32], t_len: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    fn evaluate_episode(
+        &mut self,
+        obs_norm: &[f32],
+        actions: &[f32],
+        t_len: usize,
+    ) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
         let dev = inference_device();
         let x = Tensor::<3>::from_data(TensorData::new(obs_norm.to_vec(), [1, t_len + 1, OBS_DIM]), &dev);
         let policy = self.agent.policy.valid();
         let mean = policy.mean_sequence(x.clone(), &mut self.masks_infer).narrow(1, 0, t_len).reshape([t_len, ACT_DIM]);
         let a = Tensor::<2>::from_data(TensorData::new(actions.to_vec(), [t_len, ACT_DIM]), &dev);
-        let to_vec = |t: Tensor<1>| -> Vec<f64> {
-            t.into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default().into_iter().map(f64::from).collect()
-        };
-        let logp = to_vec(policy.log_prob(mean, a));
+        let logp = read_f64(policy.log_prob(mean, a), "log-probabilities")?;
         let vr = self.agent.reward_critic.valid().value_sequence(x.clone(), &mut self.masks_infer).reshape([t_len + 1]);
         let vc = self.agent.cost_critic.valid().value_sequence(x, &mut self.masks_infer).reshape([t_len + 1]);
-        (logp, to_vec(vr), to_vec(vc))
+        Ok((logp, read_f64(vr, "reward values")?, read_f64(vc, "cost values")?))
     }
 
     /// Runs episodes until `config().episodes` are done, writing a checkpoint to `checkpoint`

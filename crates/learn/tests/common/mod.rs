@@ -144,3 +144,25 @@ pub fn demonstrations(n: usize, steps: usize) -> DemonstrationSet {
     }
     DemonstrationSet::new(RATE, MAX_STEP, demos)
 }
+
+/// The oscillator with a reward a policy can only earn by learning: each step pays the hip
+/// action it commanded (clamped to [−1, 1]), so the best policy drives the hip forward at full
+/// rate until the limit and the return of a learner that improves must rise. A sign slip in the
+/// surrogate or the advantage makes it fall instead.
+pub struct Push(pub Oscillator);
+
+impl Env for Push {
+    fn spec(&self) -> EnvSpec {
+        self.0.spec()
+    }
+
+    fn reset(&mut self, seed: u64) -> Result<Observation, EnvError> {
+        self.0.reset(seed)
+    }
+
+    fn step(&mut self, a: Action) -> Result<Step, EnvError> {
+        let mut s = self.0.step(a)?;
+        s.reward = a.hip.clamp(-1.0, 1.0);
+        Ok(s)
+    }
+}

@@ -4,7 +4,7 @@
 //! use `dynamixel2`, but the rig also needs the *servo* side of the protocol (the emulator parses
 //! instructions and writes status packets, with corrupted CRCs on demand), a decoder that can be
 //! fuzzed on raw bytes in isolation, fixed buffers in the control loop, and a transport of its
-//! own choosing (the termios [`crate::serial::SerialLink`], which also opens the emulator's
+//! own choosing (the `serial2`-backed [`crate::serial::SerialLink`], which also opens the emulator's
 //! pseudo-terminal) — one codec for both ends keeps them byte-compatible by construction, and the
 //! byte-exact tests against the e-Manual's examples pin it to the protocol rather than to itself.
 

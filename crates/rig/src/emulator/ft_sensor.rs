@@ -12,7 +12,7 @@ use crate::rdt::Calibration;
 use crate::RigError;
 use safeswim_core::Wrench;
 use std::io::{Read, Write};
-use std::net::{SocketAddr, TcpListener, UdpSocket};
+use std::net::{SocketAddr, TcpListener, ToSocketAddrs, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -38,8 +38,11 @@ pub struct SensorEmulator {
 }
 
 impl SensorEmulator {
-    /// Binds the RDT socket and the calibration page on loopback.
+    /// Binds the RDT socket on `address` and the calibration page on an ephemeral loopback port.
+    /// A Net F/T listens on UDP 49152; when that default is taken (another emulator, a real
+    /// sensor's proxy) the emulator takes a free port on the same host and says so.
     pub(crate) fn bind(
+        address: &str,
         calibration: Calibration,
         rate_hz: f64,
         plant: Box<dyn Plant>,
@@ -47,7 +50,22 @@ impl SensorEmulator {
         faults: Arc<Faults>,
     ) -> Result<Self, RigError> {
         let io = |e: std::io::Error| RigError::Io(format!("emulated sensor: {e}"));
-        let socket = UdpSocket::bind("127.0.0.1:0").map_err(io)?;
+        let addr: SocketAddr = address
+            .to_socket_addrs()
+            .map_err(|e| RigError::Io(format!("emulated sensor: address {address:?}: {e}")))?
+            .next()
+            .ok_or_else(|| RigError::Io(format!("emulated sensor: address {address:?} resolves to nothing")))?;
+        let socket = match UdpSocket::bind(addr) {
+            Err(e) if e.kind() == std::io::ErrorKind::AddrInUse && addr.port() == crate::rdt::codec::DEFAULT_PORT => {
+                let socket = UdpSocket::bind(SocketAddr::new(addr.ip(), 0)).map_err(io)?;
+                tracing::warn!(
+                    "UDP {addr} is in use; the emulated sensor serves on {} instead",
+                    socket.local_addr().map_err(io)?
+                );
+                socket
+            }
+            other => other.map_err(|e| RigError::Io(format!("emulated sensor: binding {addr}: {e}")))?,
+        };
         socket.set_nonblocking(true).map_err(io)?;
         let http = TcpListener::bind("127.0.0.1:0").map_err(io)?;
         http.set_nonblocking(true).map_err(io)?;

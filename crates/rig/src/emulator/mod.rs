@@ -96,7 +96,14 @@ impl Emulator {
             cfg.sensor.calibration.unwrap_or(Calibration { counts_per_force: 1e6, counts_per_torque: 1e6 });
         let bus = servo_bus::BusEmulator::open([cfg.bus.hip, cfg.bus.knee], shared.clone(), faults.clone())?;
         let pty_path = bus.path().to_path_buf();
-        let sensor = ft_sensor::SensorEmulator::bind(calibration, cfg.sensor.rate_hz, plant, shared, faults.clone())?;
+        let sensor = ft_sensor::SensorEmulator::bind(
+            &cfg.sensor.address,
+            calibration,
+            cfg.sensor.rate_hz,
+            plant,
+            shared,
+            faults.clone(),
+        )?;
         let (rdt_addr, http_addr) = (sensor.rdt_addr(), sensor.http_addr());
         let mut threads = Vec::new();
         let s = stop.clone();

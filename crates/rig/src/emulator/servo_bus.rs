@@ -11,9 +11,11 @@ use super::{Faults, Shared};
 use crate::dxl::control_table as ct;
 use crate::dxl::packet::{self, instruction, Decoder, BROADCAST_ID, ERROR_ALERT};
 use crate::dxl::JointMap;
-use crate::serial::{make_raw, read_some, wait_readable, write_all_fd};
+use crate::fd::wait_readable;
 use crate::RigError;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+use std::fs::File;
+use std::io::{Read, Write};
+use std::os::fd::{AsFd, AsRawFd, FromRawFd, OwnedFd};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -35,7 +37,7 @@ struct Servo {
 
 /// The bus emulator; [`BusEmulator::run`] serves it until the stop flag is raised.
 pub struct BusEmulator {
-    master: OwnedFd,
+    master: File,
     _slave: OwnedFd,
     path: PathBuf,
     servos: [Servo; 2],
@@ -65,7 +67,6 @@ impl BusEmulator {
         }
         // SAFETY: ttyname_r NUL-terminated the buffer.
         let path = unsafe { std::ffi::CStr::from_ptr(name.as_ptr()) }.to_string_lossy().into_owned();
-        make_raw(slave.as_raw_fd(), 1_000_000).map_err(|e| RigError::Io(format!("pty raw mode: {e}")))?;
         // SAFETY: valid descriptor; O_NONBLOCK on the master.
         unsafe {
             let fl = libc::fcntl(master.as_raw_fd(), libc::F_GETFL);
@@ -81,7 +82,7 @@ impl BusEmulator {
         };
         let servos = [servo(maps[0], joints.angle.hip), servo(maps[1], joints.angle.knee)];
         Ok(BusEmulator {
-            master,
+            master: File::from(master),
             _slave: slave,
             path: PathBuf::from(path),
             servos,
@@ -103,13 +104,14 @@ impl BusEmulator {
     pub fn run(mut self, stop: &AtomicBool) {
         while !stop.load(Ordering::SeqCst) {
             self.check_watchdog();
-            match wait_readable(self.master.as_raw_fd(), Duration::from_millis(5)) {
+            match wait_readable(self.master.as_fd(), Duration::from_millis(5)) {
                 Ok(true) => {}
                 Ok(false) => continue,
                 Err(_) => break,
             }
-            let n = match read_some(self.master.as_raw_fd(), self.decoder.spare()) {
+            let n = match (&self.master).read(self.decoder.spare()) {
                 Ok(n) => n,
+                Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::Interrupted) => 0,
                 // EIO: no process has the slave open right now; wait for one.
                 Err(_) => {
                     std::thread::sleep(Duration::from_millis(5));
@@ -201,7 +203,7 @@ impl BusEmulator {
             let last = self.tx.len() - 1;
             self.tx[last] ^= 0x5A;
         }
-        let _ = write_all_fd(self.master.as_raw_fd(), &self.tx);
+        let _ = write_within(&self.master, &self.tx, Duration::from_secs(2));
     }
 
     fn read_block(&self, k: usize, addr: usize, len: usize) -> Option<Vec<u8>> {
@@ -311,4 +313,23 @@ impl BusEmulator {
             }
         }
     }
+}
+
+/// Writes all of `bytes` to the non-blocking pty master, waiting while its buffer is full, for
+/// at most `limit` (a host that stopped reading must not stall the emulator).
+fn write_within(mut master: &File, mut bytes: &[u8], limit: Duration) -> std::io::Result<()> {
+    let deadline = Instant::now() + limit;
+    while !bytes.is_empty() {
+        match master.write(bytes) {
+            Ok(n) => bytes = &bytes[n..],
+            Err(e)
+                if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::Interrupted)
+                    && Instant::now() < deadline =>
+            {
+                std::thread::sleep(Duration::from_micros(200));
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(())
 }

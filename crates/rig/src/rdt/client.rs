@@ -10,12 +10,12 @@
 
 use super::codec::{Calibration, Command, RdtError, Record, Request};
 use crate::devices::ForceTorqueSensor;
-use crate::serial::wait_readable;
+use crate::fd::wait_readable;
 use safeswim_core::Wrench;
 use std::collections::VecDeque;
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream, ToSocketAddrs, UdpSocket};
-use std::os::fd::AsRawFd;
+use std::os::fd::AsFd;
 use std::time::{Duration, Instant};
 
 /// Where a sample came from.
@@ -98,15 +98,9 @@ impl RdtSensor {
         socket.connect(addr)?;
         socket.set_nonblocking(true)?;
         // Room for about a second of records (≈ 1 kB of kernel memory each) if the loop lags.
-        let size: libc::c_int = 2 << 20;
-        // SAFETY: a valid socket and a c_int option value of the stated length.
-        unsafe {
-            libc::setsockopt(
-                socket.as_raw_fd(),
-                libc::SOL_SOCKET,
-                libc::SO_RCVBUF,
-                (&size as *const libc::c_int).cast(),
-                std::mem::size_of::<libc::c_int>() as libc::socklen_t,
+        if let Err(e) = socket2::SockRef::from(&socket).set_recv_buffer_size(2 << 20) {
+            tracing::warn!(
+                "sensor socket: could not enlarge the receive buffer ({e}); a lagging loop may lose samples"
             );
         }
         Ok(RdtSensor {
@@ -282,7 +276,7 @@ impl ForceTorqueSensor for RdtSensor {
                 return Ok(None);
             }
             let wait = if self.pending.is_empty() { deadline - now } else { gap_wait.min(deadline - now) };
-            if !wait_readable(self.socket.as_raw_fd(), wait)? && !self.pending.is_empty() {
+            if !wait_readable(self.socket.as_fd(), wait)? && !self.pending.is_empty() {
                 self.close_gap();
             }
         }

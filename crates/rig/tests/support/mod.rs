@@ -17,6 +17,8 @@ pub fn tank_plant(seed: u64) -> Box<TankPlant> {
 pub fn test_config() -> RigConfig {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/emulator.toml")).unwrap();
     let mut c = RigConfig::from_toml_str(&text, "emulator.toml").unwrap();
+    // Tests run side by side: each emulator takes its own free port.
+    c.sensor.address = "127.0.0.1:0".into();
     c.control.episode_steps = 40;
     c.control.settle_s = 0.1;
     c.control.reset_speed = 3.0;

@@ -180,7 +180,11 @@ pub fn claims(r: &Results) -> Vec<Claim> {
             Some((verdict, ci)) => Claim {
                 area: tank,
                 claim: claim.into(),
-                paper: format!("{:.2} vs next {:.2} (PPO-Penalty)", paper::reward("acppo-pid"), paper::reward("ppo-penalty")),
+                paper: format!(
+                    "{:.2} vs next {:.2} (PPO-Penalty)",
+                    paper::reward("acppo-pid"),
+                    paper::reward("ppo-penalty")
+                ),
                 simulation: format!(
                     "{a:.2} vs best other {} {v:.2}: {}",
                     label(m),
@@ -200,7 +204,12 @@ pub fn claims(r: &Results) -> Vec<Claim> {
         (Some(ra), Some(rb), Some((vr, cir)), Some((vc, cic))) => Claim {
             area: tank,
             claim: claim.into(),
-            paper: format!("reward {:+.1} %, cost {:.3} vs {:.3}", paper_gain, paper::cost("acppo-pid"), paper::cost("cppo-pid")),
+            paper: format!(
+                "reward {:+.1} %, cost {:.3} vs {:.3}",
+                paper_gain,
+                paper::cost("acppo-pid"),
+                paper::cost("cppo-pid")
+            ),
             simulation: format!(
                 "reward {:+.1} %, {}; cost {}",
                 pct(ra, rb),
@@ -273,9 +282,17 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                 ),
                 verdict,
             },
-            None => missing(tank, claim, &format!("{:.3} vs {:.3}", paper::cost("acppo-pid-no-cycle"), paper::cost("acppo-pid"))),
+            None => missing(
+                tank,
+                claim,
+                &format!("{:.3} vs {:.3}", paper::cost("acppo-pid-no-cycle"), paper::cost("acppo-pid")),
+            ),
         },
-        _ => missing(tank, claim, &format!("{:.3} vs {:.3}", paper::cost("acppo-pid-no-cycle"), paper::cost("acppo-pid"))),
+        _ => missing(
+            tank,
+            claim,
+            &format!("{:.3} vs {:.3}", paper::cost("acppo-pid-no-cycle"), paper::cost("acppo-pid")),
+        ),
     });
     let claim = "Without asymmetric clipping the reward drops";
     out.push(match (reward("acppo-pid-no-asym"), reward("acppo-pid")) {
@@ -290,9 +307,17 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                 ),
                 verdict,
             },
-            None => missing(tank, claim, &format!("{:.2} vs {:.2}", paper::reward("acppo-pid-no-asym"), paper::reward("acppo-pid"))),
+            None => missing(
+                tank,
+                claim,
+                &format!("{:.2} vs {:.2}", paper::reward("acppo-pid-no-asym"), paper::reward("acppo-pid")),
+            ),
         },
-        _ => missing(tank, claim, &format!("{:.2} vs {:.2}", paper::reward("acppo-pid-no-asym"), paper::reward("acppo-pid"))),
+        _ => missing(
+            tank,
+            claim,
+            &format!("{:.2} vs {:.2}", paper::reward("acppo-pid-no-asym"), paper::reward("acppo-pid")),
+        ),
     });
     let claim = "Without IL, the episodes do not suffice to find a good paddling motion";
     out.push(match (reward("acppo-pid-no-il"), reward("acppo-pid")) {

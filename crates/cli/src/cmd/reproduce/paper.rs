@@ -66,6 +66,8 @@ mod tests {
         assert!((gain - 14.2).abs() < 0.05, "{gain}");
         assert!(table_one("acppo-pid-no-il").is_none() && reward("nope").is_nan());
         // The claims know these three statistics; a fourth would be skipped.
-        assert!(FORCE_CHANGES.iter().all(|(what, _, _)| ["mean thrust", "|mean lift|", "lift variance"].contains(what)));
+        assert!(FORCE_CHANGES
+            .iter()
+            .all(|(what, _, _)| ["mean thrust", "|mean lift|", "lift variance"].contains(what)));
     }
 }
