@@ -101,9 +101,15 @@ pub fn apply<T: Serialize + DeserializeOwned>(value: &T, overrides: &[Override])
             inserted.push(o);
         }
     }
-    let result: T = toml::Value::Table(root)
-        .try_into()
-        .map_err(|e: toml::de::Error| OverrideError::Invalid(e.message().to_string()))?;
+    let result: T = toml::Value::Table(root).try_into().map_err(|e: toml::de::Error| {
+        let message = e.message();
+        // A type with `deny_unknown_fields` names the inserted key it does not know.
+        let last = |o: &&Override| o.key.rsplit('.').next().map(str::to_string).unwrap_or_default();
+        match inserted.iter().find(|o| message.contains(&format!("unknown field `{}`", last(o)))) {
+            Some(o) => OverrideError::UnknownKey { key: o.key.clone() },
+            None => OverrideError::Invalid(message.to_string()),
+        }
+    })?;
     if !inserted.is_empty() {
         // A type without `deny_unknown_fields` ignores a key it does not know: catch it by
         // looking for the key in the result's own TOML form.
@@ -239,7 +245,8 @@ mod tests {
         assert_eq!(Override::parse("pid.kp"), Err(OverrideError::NotKeyValue("pid.kp".into())));
         let e = apply(&c, &ov(&["epoch=4"])).unwrap_err();
         assert_eq!(e, OverrideError::UnknownKey { key: "epoch".into() });
-        assert!(matches!(apply(&c, &ov(&["pid.kq=1"])).unwrap_err(), OverrideError::Invalid(_)));
+        assert_eq!(apply(&c, &ov(&["pid.kq=1"])).unwrap_err(), OverrideError::UnknownKey { key: "pid.kq".into() });
+        assert!(matches!(apply(&c, &ov(&["pid.form=[1]"])).unwrap_err(), OverrideError::WrongType { .. }));
         let e = apply(&c, &ov(&["epochs=many"])).unwrap_err();
         assert!(matches!(&e, OverrideError::NotALiteral { key, .. } if key == "epochs"), "{e}");
         assert!(e.to_string().contains("TOML literal"), "{e}");

@@ -137,8 +137,10 @@ fn ppo_learns_a_toy_task_its_return_rises() {
     cfg.episodes = 12;
     cfg.epochs = 4;
     cfg.eval_every = 0;
-    // Exploration wide enough to find the gradient from scratch in a few episodes.
+    // Exploration wide enough to find the gradient from scratch, and steps large enough to
+    // follow it within a dozen episodes.
     cfg.network.log_std_init = -1.0;
+    cfg.actor_lr = 2e-3;
     let mut t = Trainer::new(cfg, Initialization::Scratch).unwrap();
     let mut env = Push(Oscillator::new(STEPS));
     let returns: Vec<f64> = (0..12).map(|_| t.run_episode(&mut env).unwrap().ep_ret).collect();

@@ -313,7 +313,7 @@ fn a_rig_over_given_devices_refuses_a_bad_config() {
     zero_rate.control.rate_hz = 0.0;
     let (bus, sensor, carriage) = safeswim_rig::env::open_devices(&good).unwrap();
     let err = safeswim_rig::RigEnv::with_devices(zero_rate, bus, sensor, carriage).unwrap_err();
-    assert!(err.to_string().contains("control.rate_hz"), "{err}");
+    assert!(matches!(err, safeswim_rig::RigError::Config(_)) && err.to_string().contains("0 Hz"), "{err}");
     let mut other_rate = good.clone();
     other_rate.sensor.rate_hz = 500.0;
     let (bus, sensor, carriage) = safeswim_rig::env::open_devices(&good).unwrap();

@@ -54,7 +54,8 @@ impl BusEmulator {
     pub(crate) fn open(maps: [JointMap; 2], shared: Arc<Mutex<Shared>>, faults: Arc<Faults>) -> Result<Self, RigError> {
         let (mut m, mut s) = (-1, -1);
         // SAFETY: openpty writes two descriptors; name, termios and winsize may be null.
-        let r = unsafe { libc::openpty(&mut m, &mut s, std::ptr::null_mut(), std::ptr::null_mut(), std::ptr::null_mut()) };
+        let r =
+            unsafe { libc::openpty(&mut m, &mut s, std::ptr::null_mut(), std::ptr::null_mut(), std::ptr::null_mut()) };
         if r != 0 {
             return Err(RigError::Io(format!("openpty: {}", std::io::Error::last_os_error())));
         }
