@@ -9,7 +9,8 @@
 //! Stepping is sequential by default (one core, no thread hand-offs: one tank step is tens of
 //! microseconds); with `parallel` it spreads the environments over rayon's pool.
 
-use crate::tank::{StepError, TankConfig, TankCore};
+use crate::error::CoreError;
+use crate::tank::{TankConfig, TankCore};
 use rayon::prelude::*;
 use safeswim_core::OBS_DIM;
 use safeswim_sim::TowingTankParams;
@@ -73,7 +74,7 @@ struct Row {
     autoreset: bool,
 }
 
-fn advance(slot: &mut Slot, action: [f64; 2]) -> Result<Row, String> {
+fn advance(slot: &mut Slot, action: [f64; 2]) -> Result<Row, CoreError> {
     if slot.done || !slot.core.running() {
         slot.episode += 1;
         let seed = splitmix64(slot.seed ^ splitmix64(slot.episode));
@@ -81,10 +82,7 @@ fn advance(slot: &mut Slot, action: [f64; 2]) -> Result<Row, String> {
         slot.done = false;
         return Ok(Row { obs, autoreset: true, ..Row::default() });
     }
-    let s = slot.core.step(action).map_err(|e| match e {
-        StepError::BadAction(m) => m,
-        StepError::NotRunning => "environment not running".to_string(),
-    })?;
+    let s = slot.core.step(action)?;
     slot.done = s.terminated || s.truncated;
     Ok(Row {
         obs: s.obs,
@@ -101,9 +99,9 @@ fn advance(slot: &mut Slot, action: [f64; 2]) -> Result<Row, String> {
 
 impl TankBatch {
     /// `n ≥ 1` environments with the same configuration.
-    pub fn new(n: usize, cfg: TankConfig, parallel: bool) -> Result<Self, String> {
+    pub fn new(n: usize, cfg: TankConfig, parallel: bool) -> Result<Self, CoreError> {
         if n == 0 {
-            return Err("a batch needs at least one environment".into());
+            return Err(CoreError::BadInput("a batch needs at least one environment".into()));
         }
         let params = cfg.params.clone();
         let slots = (0..n)
@@ -128,9 +126,9 @@ impl TankBatch {
     }
 
     /// Resets env `i` with `seeds[i]`; returns the `n × 9` observations.
-    pub fn reset(&mut self, seeds: &[u64]) -> Result<Vec<f64>, String> {
+    pub fn reset(&mut self, seeds: &[u64]) -> Result<Vec<f64>, CoreError> {
         if seeds.len() != self.slots.len() {
-            return Err(format!("expected {} seeds, got {}", self.slots.len(), seeds.len()));
+            return Err(CoreError::BadInput(format!("expected {} seeds, got {}", self.slots.len(), seeds.len())));
         }
         let mut obs = Vec::with_capacity(seeds.len() * OBS_DIM);
         for (slot, &seed) in self.slots.iter_mut().zip(seeds) {
@@ -144,12 +142,16 @@ impl TankBatch {
 
     /// Steps (or autoresets) every env with `actions` (`n × 2`, hip and knee); read the results
     /// with [`Self::outputs`].
-    pub fn step(&mut self, actions: &[f64]) -> Result<(), String> {
+    pub fn step(&mut self, actions: &[f64]) -> Result<(), CoreError> {
         let n = self.slots.len();
         if actions.len() != 2 * n {
-            return Err(format!("expected {} action values (n × 2), got {}", 2 * n, actions.len()));
+            return Err(CoreError::BadInput(format!(
+                "expected {} action values (n × 2), got {}",
+                2 * n,
+                actions.len()
+            )));
         }
-        let rows: Vec<Result<Row, String>> = if self.parallel {
+        let rows: Vec<Result<Row, CoreError>> = if self.parallel {
             self.slots.par_iter_mut().zip(actions.par_chunks_exact(2)).map(|(s, a)| advance(s, [a[0], a[1]])).collect()
         } else {
             self.slots.iter_mut().zip(actions.chunks_exact(2)).map(|(s, a)| advance(s, [a[0], a[1]])).collect()
@@ -170,7 +172,7 @@ impl TankBatch {
         }
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
         for (i, row) in rows.into_iter().enumerate() {
-            let r = row.map_err(|e| format!("env {i}: {e}"))?;
+            let r = row.map_err(|e| CoreError::InBatch { index: i, source: Box::new(e) })?;
             o.obs.extend_from_slice(&r.obs);
             o.reward.push(r.reward);
             o.cost.push(r.cost);

@@ -6,8 +6,9 @@
 //! Every step releases the GIL while Rust runs.
 
 use crate::batch::TankBatch;
+use crate::error::CoreError;
 use crate::quad::{quad_observation_bounds, ActionMode, QuadCore, QuadStepOut};
-use crate::tank::{observation_bounds, StepError, TankConfig, TankCore, TankStep};
+use crate::tank::{observation_bounds, TankConfig, TankCore, TankStep};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
@@ -20,12 +21,12 @@ fn value_err(e: impl ToString) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
-fn step_err(e: StepError) -> PyErr {
-    match e {
-        StepError::BadAction(m) => PyValueError::new_err(m),
-        StepError::NotRunning => {
-            PyRuntimeError::new_err("step called on an episode that is not running; call reset first")
-        }
+/// A call out of order is a `RuntimeError`, anything else a `ValueError`.
+fn core_err(e: CoreError) -> PyErr {
+    if e.is_out_of_order() {
+        PyRuntimeError::new_err(e.to_string())
+    } else {
+        PyValueError::new_err(e.to_string())
     }
 }
 
@@ -105,7 +106,7 @@ impl PyTowingTank {
     /// Starts an episode; returns the observation as 9 float64 in bytes.
     fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<Bound<'py, PyBytes>> {
         let core = &mut self.core;
-        let obs = py.detach(|| core.reset(seed)).map_err(PyRuntimeError::new_err)?;
+        let obs = py.detach(|| core.reset(seed)).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         Ok(f64_bytes(py, &obs))
     }
 
@@ -118,7 +119,7 @@ impl PyTowingTank {
         knee: f64,
     ) -> PyResult<(Bound<'py, PyBytes>, f64, f64, bool, bool, Bound<'py, PyDict>)> {
         let core = &mut self.core;
-        let s = py.detach(|| core.step([hip, knee])).map_err(step_err)?;
+        let s = py.detach(|| core.step([hip, knee])).map_err(core_err)?;
         Ok((f64_bytes(py, &s.obs), s.reward, s.cost, s.terminated, s.truncated, tank_info(py, &s)?))
     }
 
@@ -258,7 +259,7 @@ impl PyQuadruped {
     /// Starts a trial; returns 28 float64 in bytes.
     fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<Bound<'py, PyBytes>> {
         let core = &mut self.core;
-        let obs = py.detach(|| core.reset(seed)).map_err(PyRuntimeError::new_err)?;
+        let obs = py.detach(|| core.reset(seed)).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         Ok(f64_bytes(py, &obs))
     }
 
@@ -272,13 +273,7 @@ impl PyQuadruped {
     ) -> PyResult<(Bound<'py, PyBytes>, f64, f64, bool, bool, Bound<'py, PyDict>)> {
         let a = read_f64s(action, self.core.mode().dim(), "action")?;
         let core = &mut self.core;
-        let s: QuadStepOut = py.detach(|| core.step(&a)).map_err(|e| {
-            if e.contains("not running") {
-                PyRuntimeError::new_err(e)
-            } else {
-                PyValueError::new_err(e)
-            }
-        })?;
+        let s: QuadStepOut = py.detach(|| core.step(&a)).map_err(core_err)?;
         let d = PyDict::new(py);
         d.set_item("cost", s.cost)?;
         d.set_item("propulsor", f64_bytes(py, &s.propulsor))?;

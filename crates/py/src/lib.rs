@@ -25,6 +25,7 @@
 #![deny(missing_docs)]
 
 pub mod batch;
+pub mod error;
 pub mod quad;
 pub mod tank;
 

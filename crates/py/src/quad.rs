@@ -15,6 +15,7 @@
 //! - **Episode**: the trial duration of the quadruped parameters (6 s = 120 steps by default);
 //!   a non-finite state terminates it.
 
+use crate::error::CoreError;
 use safeswim_core::online_cycle::{OnlineCycleConfig, OnlineCycleCost};
 use safeswim_core::spectrum::cycle_length;
 use safeswim_core::JointPair;
@@ -101,12 +102,12 @@ impl QuadCore {
         body: QuadrupedParams,
         mode: ActionMode,
         mut cost: OnlineCycleConfig,
-    ) -> Result<Self, String> {
-        let sim = Quadruped::new(limb, body).map_err(|e| e.to_string())?;
+    ) -> Result<Self, CoreError> {
+        let sim = Quadruped::new(limb, body)?;
         let fs = sim.control_rate_hz();
         cost.detection.sample_rate_hz = fs;
         cost.fallback_period_steps = cycle_length(fs, limb.observation.phase_clock_hz);
-        let cost = OnlineCycleCost::new(cost).map_err(|e| e.to_string())?;
+        let cost = OnlineCycleCost::new(cost)?;
         Ok(QuadCore {
             episode_steps: sim.trial_steps(),
             setpoints: [limb.reset; 4],
@@ -135,9 +136,9 @@ impl QuadCore {
     }
 
     /// Starts a trial from the limbs' reset pose.
-    pub fn reset(&mut self, seed: u64) -> Result<[f64; QUAD_OBS_DIM], String> {
+    pub fn reset(&mut self, seed: u64) -> Result<[f64; QUAD_OBS_DIM], CoreError> {
         let pose = [self.sim.limb_params().reset; 4];
-        let state = self.sim.reset(seed, pose).map_err(|e| e.to_string())?;
+        let state = self.sim.reset(seed, pose)?;
         self.setpoints = pose;
         self.cost.reset();
         self.steps = 0;
@@ -148,12 +149,15 @@ impl QuadCore {
     }
 
     /// One control step; `action` has [`ActionMode::dim`] values (checked by the caller).
-    pub fn step(&mut self, action: &[f64]) -> Result<QuadStepOut, String> {
+    pub fn step(&mut self, action: &[f64]) -> Result<QuadStepOut, CoreError> {
         if !self.running {
-            return Err("step called on a quadruped episode that is not running; call reset first".into());
+            return Err(CoreError::NotRunning);
         }
         if action.len() != self.mode.dim() || !action.iter().all(|a| a.is_finite()) {
-            return Err(format!("action must be {} finite values, got {action:?}", self.mode.dim()));
+            return Err(CoreError::BadInput(format!(
+                "action must be {} finite values, got {action:?}",
+                self.mode.dim()
+            )));
         }
         let lp = self.sim.limb_params();
         let (max, limits) = (lp.action.max_step, lp.limits);
@@ -210,7 +214,7 @@ impl QuadCore {
                     error: Some(e.to_string()),
                 })
             }
-            Err(e) => Err(e.to_string()),
+            Err(e) => Err(e.into()),
         }
     }
 }
@@ -255,6 +259,19 @@ pub fn quad_observation_bounds(limb: &TowingTankParams, body: &QuadrupedParams) 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn calls_out_of_order_and_bad_actions_are_told_apart_by_type() {
+        let limb = TowingTankParams::default();
+        let mut q = QuadCore::new(&limb, QuadrupedParams::default(), ActionMode::Pairs, OnlineCycleConfig::default())
+            .unwrap();
+        let e = q.step(&[0.0; 4]).unwrap_err();
+        assert!(matches!(e, CoreError::NotRunning) && e.is_out_of_order(), "{e}");
+        q.reset(1).unwrap();
+        let e = q.step(&[f64::NAN, 0.0, 0.0, 0.0]).unwrap_err();
+        assert!(matches!(e, CoreError::BadInput(_)) && !e.is_out_of_order(), "{e}");
+        assert!(q.step(&[0.0; 3]).is_err(), "three values for the pairs mode");
+    }
 
     /// Largest |P1 hip − P4 hip| over a trial of the pairs action mode.
     fn diagonal_hip_gap(limb: &TowingTankParams) -> f64 {

@@ -1,5 +1,6 @@
 //! The towing tank as a per-step CMDP: [`TowingTank`] plus the online half-cycle cost.
 
+use crate::error::CoreError;
 use safeswim_core::online_cycle::{OnlineCycleConfig, OnlineCycleCost};
 use safeswim_core::spectrum::cycle_length;
 use safeswim_core::{Action, Env, EnvError, Observation, OBS_DIM};
@@ -38,15 +39,6 @@ pub struct TankStep {
     pub error: Option<&'static str>,
 }
 
-/// Why a step was refused; nothing moved.
-#[derive(Debug, Clone, PartialEq)]
-pub enum StepError {
-    /// The action had NaN or infinity.
-    BadAction(String),
-    /// `step` before `reset` or after the episode ended.
-    NotRunning,
-}
-
 /// Settings of the environment beyond the simulator's parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TankConfig {
@@ -75,13 +67,13 @@ pub struct TankCore {
 impl TankCore {
     /// Builds the simulator and the estimator. The estimator's fallback `H` is `⌊f_s / f_clock⌋`,
     /// the phase clock's period, as the trainer falls back to the demonstrations' period.
-    pub fn new(cfg: TankConfig) -> Result<Self, String> {
+    pub fn new(cfg: TankConfig) -> Result<Self, CoreError> {
         let mut cost_cfg = cfg.cost;
         let fs = cfg.params.timing.control_rate_hz as f64;
         cost_cfg.detection.sample_rate_hz = fs;
         cost_cfg.fallback_period_steps = cycle_length(fs, cfg.params.observation.phase_clock_hz);
-        let cost = OnlineCycleCost::new(cost_cfg).map_err(|e| e.to_string())?;
-        let env = TowingTank::new(cfg.params).map_err(|e| e.to_string())?;
+        let cost = OnlineCycleCost::new(cost_cfg)?;
+        let env = TowingTank::new(cfg.params)?;
         Ok(TankCore { env, cost, obs: [0.0; OBS_DIM], running: false })
     }
 
@@ -91,9 +83,9 @@ impl TankCore {
     }
 
     /// Starts an episode with `seed`.
-    pub fn reset(&mut self, seed: u64) -> Result<[f64; OBS_DIM], String> {
+    pub fn reset(&mut self, seed: u64) -> Result<[f64; OBS_DIM], CoreError> {
         self.cost.reset();
-        let obs = self.env.reset(seed).map_err(|e| e.to_string())?;
+        let obs = self.env.reset(seed)?;
         self.obs = obs.to_array();
         self.running = true;
         Ok(self.obs)
@@ -105,9 +97,9 @@ impl TankCore {
     }
 
     /// One control step with the normalised action (hip, knee).
-    pub fn step(&mut self, action: [f64; 2]) -> Result<TankStep, StepError> {
+    pub fn step(&mut self, action: [f64; 2]) -> Result<TankStep, CoreError> {
         if !self.running {
-            return Err(StepError::NotRunning);
+            return Err(CoreError::NotRunning);
         }
         match self.env.step(Action::new(action[0], action[1])) {
             Ok(s) => {
@@ -132,9 +124,9 @@ impl TankCore {
                 })
             }
             Err(EnvError::NonFiniteAction { hip, knee }) => {
-                Err(StepError::BadAction(format!("action must be finite, got [{hip}, {knee}]")))
+                Err(CoreError::BadInput(format!("action must be finite, got [{hip}, {knee}]")))
             }
-            Err(EnvError::NotRunning) => Err(StepError::NotRunning),
+            Err(EnvError::NotRunning) => Err(CoreError::NotRunning),
             Err(_) => {
                 // A blow-up inside the simulator ends the episode as a terminal state; the last
                 // finite observation is returned with zero reward and cost.
@@ -214,7 +206,7 @@ mod tests {
                 out.push(s.obs.to_vec());
                 assert_eq!(s.truncated, t == 49);
             }
-            assert_eq!(env.step([0.0, 0.0]), Err(StepError::NotRunning));
+            assert!(matches!(env.step([0.0, 0.0]), Err(CoreError::NotRunning)));
             out
         };
         assert_eq!(run(3), run(3));
@@ -249,7 +241,7 @@ mod tests {
     fn nan_action_is_refused_and_moves_nothing() {
         let mut env = TankCore::new(TankConfig::new(TowingTankParams::default())).unwrap();
         env.reset(0).unwrap();
-        assert!(matches!(env.step([f64::NAN, 0.0]), Err(StepError::BadAction(_))));
+        assert!(matches!(env.step([f64::NAN, 0.0]), Err(CoreError::BadInput(_))));
         assert!(env.step([0.1, 0.0]).is_ok());
     }
 }
