@@ -168,8 +168,8 @@ mod tests {
 
     #[test]
     fn a_constant_load_passes_unchanged_after_tare_and_rotation() {
-        // Sensor x tilted 30° from the carriage x: a carriage-frame load (1, 0) reads as
-        // (cos 30°, −sin 30°)... plus a tare; the chain must return (1, 0) exactly in the mean.
+        // Sensor x tilted 30° from the carriage x, and a tare on top: a carriage-frame load
+        // (1, 0) read in the sensor frame must come back as (1, 0), filtered or not.
         let (s, c) = 30f64.to_radians().sin_cos();
         let tare = w(0.3, -0.1);
         let load = w(1.0, 0.0).rotated_about_y(s, c) + tare;
