@@ -263,8 +263,8 @@ mod tests {
     #[test]
     fn calls_out_of_order_and_bad_actions_are_told_apart_by_type() {
         let limb = TowingTankParams::default();
-        let mut q = QuadCore::new(&limb, QuadrupedParams::default(), ActionMode::Pairs, OnlineCycleConfig::default())
-            .unwrap();
+        let mut q =
+            QuadCore::new(&limb, QuadrupedParams::default(), ActionMode::Pairs, OnlineCycleConfig::default()).unwrap();
         let e = q.step(&[0.0; 4]).unwrap_err();
         assert!(matches!(e, CoreError::NotRunning) && e.is_out_of_order(), "{e}");
         q.reset(1).unwrap();

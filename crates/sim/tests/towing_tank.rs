@@ -201,3 +201,21 @@ fn six_strips_resolve_the_web_to_within_a_few_percent_of_a_fine_discretisation()
     assert!((coarse.mean_thrust - fine.mean_thrust).abs() < 0.03 * scale, "{coarse:?} vs {fine:?}");
     assert!((coarse.average_cost - fine.average_cost).abs() < 0.03 * fine.average_cost, "{coarse:?} vs {fine:?}");
 }
+
+/// The one override engine (CLI `--set`, Python `params`) on the real parameter file: nested
+/// keys, an integer for a float, a bool, an absent optional field, and typos refused by name.
+#[test]
+fn dotted_overrides_reach_the_parameter_file() {
+    use safeswim_core::overrides::{apply, parse_all, OverrideError};
+    let base = TowingTankParams::default();
+    let sets = parse_all(&["carriage.speed=1", "sensor.noise=false", "filter.force_noise_std=0.05"]).unwrap();
+    let p: TowingTankParams = apply(&base, &sets).unwrap();
+    assert_eq!(p.carriage.speed, 1.0);
+    assert!(!p.sensor.noise);
+    assert_eq!(p.filter.force_noise_std, Some(0.05));
+    p.validate().unwrap();
+    let e = apply(&base, &parse_all(&["carriage.sped=0.2"]).unwrap()).unwrap_err();
+    assert_eq!(e, OverrideError::UnknownKey { key: "carriage.sped".into() });
+    let e = apply(&base, &parse_all(&["sensor.noise=0.2"]).unwrap()).unwrap_err();
+    assert!(matches!(e, OverrideError::WrongType { expected: "boolean", .. }), "{e}");
+}
