@@ -62,6 +62,10 @@ enum Command {
     /// (Table I), learning curves (Fig. 2–3), gait transfer and quadruped trials (Fig. 4–6),
     /// and a report (report.md, report.html). Resumes where an interrupted run stopped.
     Reproduce(cmd::reproduce::ReproduceArgs),
+    /// Fit the simulator's uncertain coefficients (force coefficients, web folding, added mass,
+    /// Wagner lag, servos) to recorded rig episodes by replaying their joint commands; writes
+    /// calibrated.toml (usable with --params everywhere) and a fit report with uncertainties.
+    Calibrate(cmd::calibrate::CalibrateArgs),
     /// Real hardware: `rig check` pings the devices of a rig file, `rig emulate` starts device
     /// emulators driven by the simulator, `rig bench` measures the 20 Hz loop.
     Rig(cmd::rig::RigArgs),
@@ -83,6 +87,7 @@ fn main() -> ExitCode {
         Command::RecordGait(a) => cmd::record_gait::run(a),
         Command::Swim(a) => cmd::swim::run(a),
         Command::Reproduce(a) => cmd::reproduce::run(a),
+        Command::Calibrate(a) => cmd::calibrate::run(a),
         Command::Rig(a) => cmd::rig::run(a),
     };
     match result {

@@ -259,9 +259,28 @@ impl Env for TowingTank {
         }
         let a = action.map(|x| x.clamp(-1.0, 1.0));
         let step = self.p.action.max_step;
+        let target = JointPair::new(self.setpoint.hip + a.hip * step, self.setpoint.knee + a.knee * step);
+        self.advance(target)
+    }
+}
+
+impl TowingTank {
+    /// One control step towards the absolute set-point `setpoint` (servo coordinates, clamped to
+    /// the joint limits), without the action's per-step limit: how a logged rig command is
+    /// replayed (`calibrate`). [`Env::step`] is this with the set-point moved by the action.
+    pub fn step_to(&mut self, setpoint: JointPair) -> Result<Step, EnvError> {
+        if !self.running {
+            return Err(EnvError::NotRunning);
+        }
+        if !setpoint.is_finite() {
+            return Err(EnvError::NonFiniteAction { hip: setpoint.hip, knee: setpoint.knee });
+        }
+        self.advance(setpoint)
+    }
+
+    fn advance(&mut self, target: JointPair) -> Result<Step, EnvError> {
         self.previous_setpoint = self.setpoint;
-        self.setpoint =
-            self.p.limits.clamp(JointPair::new(self.setpoint.hip + a.hip * step, self.setpoint.knee + a.knee * step));
+        self.setpoint = self.p.limits.clamp(target);
         let n_physics = self.p.physics_per_control();
         let n_sensor = self.p.sensor_per_physics();
         let (from, to) = (self.previous_setpoint, self.setpoint);

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod bf_search;
+pub mod calibrate;
 pub mod eval;
 pub mod imitate;
 pub mod learning;
