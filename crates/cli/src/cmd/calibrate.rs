@@ -38,7 +38,7 @@ pub struct CalibrateArgs {
     #[arg(long, default_value_t = 5)]
     pub holdout: usize,
     /// Replays of the training set CMA-ES may spend.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 1000)]
     pub max_evals: usize,
     /// Bootstrap resamples of the training episodes for the 95 % intervals.
     #[arg(long, default_value_t = 200)]

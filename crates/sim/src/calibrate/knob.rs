@@ -9,46 +9,59 @@
 use super::CalibrationError;
 use crate::params::{TowingTankParams, CALIBRATION_BOUNDS};
 
-/// Scale factors: `(name, what they multiply, power, min, max, meaning)`. Each target key is
-/// multiplied by `value^power`; `{hip}`/`{knee}` stand for the joints' servo profile names.
-const SCALES: [(&str, &[&str], f64, f64, f64, &str); 4] = [
-    (
-        "hydro.wagner.time_scale",
-        &["hydro.wagner.b1", "hydro.wagner.b2"],
-        -1.0,
-        0.5,
-        2.0,
-        "time scale of the circulatory lag: both Wagner rates b₁, b₂ are divided by it",
-    ),
-    (
-        "servo.stall_torque_scale",
-        &["servo.profiles.{hip}.stall_torque", "servo.profiles.{knee}.stall_torque"],
-        1.0,
-        0.6,
-        1.4,
-        "stall torque of the servos, relative to the catalogue",
-    ),
-    (
-        "servo.no_load_speed_scale",
-        &["servo.profiles.{hip}.no_load_speed", "servo.profiles.{knee}.no_load_speed"],
-        1.0,
-        0.6,
-        1.4,
-        "no-load speed of the servos, relative to the catalogue",
-    ),
-    (
-        "servo.position_gain_scale",
-        &[
+/// A scale factor: one uncertain number behind several keys of the file.
+struct Scale {
+    /// The knob's name.
+    name: &'static str,
+    /// The keys it multiplies; `{hip}`/`{knee}` stand for the joints' servo profile names.
+    targets: &'static [&'static str],
+    /// Each target is multiplied by `value^power`.
+    power: f64,
+    /// Bounds of the value.
+    min: f64,
+    max: f64,
+    /// What it means, for reports.
+    meaning: &'static str,
+}
+
+const SCALES: [Scale; 4] = [
+    Scale {
+        name: "hydro.wagner.time_scale",
+        targets: &["hydro.wagner.b1", "hydro.wagner.b2"],
+        power: -1.0,
+        min: 0.5,
+        max: 2.0,
+        meaning: "time scale of the circulatory lag: both Wagner rates b₁, b₂ are divided by it",
+    },
+    Scale {
+        name: "servo.stall_torque_scale",
+        targets: &["servo.profiles.{hip}.stall_torque", "servo.profiles.{knee}.stall_torque"],
+        power: 1.0,
+        min: 0.6,
+        max: 1.4,
+        meaning: "stall torque of the servos, relative to the catalogue",
+    },
+    Scale {
+        name: "servo.no_load_speed_scale",
+        targets: &["servo.profiles.{hip}.no_load_speed", "servo.profiles.{knee}.no_load_speed"],
+        power: 1.0,
+        min: 0.6,
+        max: 1.4,
+        meaning: "no-load speed of the servos, relative to the catalogue",
+    },
+    Scale {
+        name: "servo.position_gain_scale",
+        targets: &[
             "servo.motor.hip.position_p_gain",
             "servo.motor.knee.position_p_gain",
             "servo.kinematic.hip.bandwidth_hz",
             "servo.kinematic.knee.bandwidth_hz",
         ],
-        1.0,
-        0.25,
-        4.0,
-        "the servos' position-loop gain (their bandwidth): P gains and the follower's bandwidth",
-    ),
+        power: 1.0,
+        min: 0.25,
+        max: 4.0,
+        meaning: "the servos' position-loop gain (their bandwidth): P gains and the follower's bandwidth",
+    },
 ];
 
 /// Keys the simulated forces are linear in, given the motion: the force coefficients and the
@@ -86,7 +99,7 @@ pub fn default_keys(base: &TowingTankParams) -> Vec<String> {
 
 /// Every knob name `--fit` accepts, for error messages and `--help`.
 pub fn known_keys() -> Vec<&'static str> {
-    CALIBRATION_BOUNDS.iter().map(|b| b.0).chain(SCALES.iter().map(|s| s.0)).collect()
+    CALIBRATION_BOUNDS.iter().map(|b| b.0).chain(SCALES.iter().map(|s| s.name)).collect()
 }
 
 /// One fitted parameter.
@@ -126,7 +139,7 @@ impl Knob {
                 power: 1.0,
             });
         }
-        let Some(&(_, targets, power, min, max, _)) = SCALES.iter().find(|s| s.0 == key) else {
+        let Some(scale) = SCALES.iter().find(|s| s.name == key) else {
             return Err(unknown(format!("fittable keys are: {}", known_keys().join(", "))));
         };
         let profile = |joint: &str| match joint {
@@ -134,7 +147,7 @@ impl Knob {
             _ => base.servo.motor.knee.profile.clone(),
         };
         let mut resolved: Vec<String> = Vec::new();
-        for t in targets {
+        for t in scale.targets {
             let t = t.replace("{hip}", &profile("hip")).replace("{knee}", &profile("knee"));
             if base.value(&t).is_none() {
                 return Err(unknown(format!("the base parameter file has no `{t}`")));
@@ -143,13 +156,21 @@ impl Knob {
                 resolved.push(t);
             }
         }
-        Ok(Knob { key: key.to_string(), min, max, base: 1.0, linear: false, targets: resolved, power })
+        Ok(Knob {
+            key: key.to_string(),
+            min: scale.min,
+            max: scale.max,
+            base: 1.0,
+            linear: false,
+            targets: resolved,
+            power: scale.power,
+        })
     }
 
     /// What the knob means, for reports.
     pub fn meaning(&self) -> String {
-        match SCALES.iter().find(|s| s.0 == self.key) {
-            Some(s) => s.5.to_string(),
+        match SCALES.iter().find(|s| s.name == self.key) {
+            Some(s) => s.meaning.to_string(),
             None => format!("`{}` of the parameter file", self.key),
         }
     }

@@ -72,6 +72,31 @@ impl Episode {
     }
 }
 
+impl Episode {
+    /// An episode from a simulated gait record (what `safeswim sim` writes to `timeseries.csv`),
+    /// at control rate `rate_hz`.
+    pub fn from_record(name: &str, record: &crate::rollout::GaitRecord, rate_hz: f64) -> Self {
+        let measured: Vec<Option<[f64; N_CHANNELS]>> = record
+            .measured
+            .iter()
+            .zip(&record.filtered)
+            .map(|(a, f)| {
+                let m = [a.hip, a.knee, f.fx, f.fz, f.my];
+                m.iter().all(|x| x.is_finite()).then_some(m)
+            })
+            .collect();
+        let skipped_rows = measured.iter().filter(|m| m.is_none()).count();
+        Episode {
+            name: name.to_string(),
+            rate_hz,
+            command: record.command.clone(),
+            measured,
+            skipped_rows,
+            held_commands: 0,
+        }
+    }
+}
+
 fn parse_field(text: &str) -> f64 {
     // Empty fields and anything unparsable are missing values, marked NaN like the rig marks
     // a current it did not read.
@@ -127,7 +152,7 @@ pub fn read_episode(path: &Path) -> Result<Episode, CalibrationError> {
         return Err(bad(format!("{} rows: too short to identify anything", time.len())));
     }
     let mut steps: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
-    if steps.iter().any(|dt| !(*dt > 0.0)) {
+    if steps.iter().any(|dt| *dt <= 0.0) {
         return Err(bad("time stamps do not increase".into()));
     }
     steps.sort_by(f64::total_cmp);
@@ -169,4 +194,100 @@ pub fn read_episodes(paths: &[impl AsRef<Path>]) -> Result<Vec<Episode>, Calibra
         }
     }
     files.iter().map(|f| read_episode(f)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const RIG_HEADER: &str =
+        "step,t_s,cmd_hip,cmd_knee,hip,knee,hip_vel,knee_vel,cur_hip,cur_knee,fx,fy,fz,mx,my,mz,raw_fx,raw_fz,raw_my,late";
+
+    fn rig_row(k: usize, dt: f64) -> String {
+        let t = k as f64 * dt;
+        format!("{k},{t:.4},1.5,3.1,1.49,3.09,0,0,NaN,NaN,0.01,0,-0.02,0,0.001,0,0,0,0,0")
+    }
+
+    fn write(name: &str, text: &str) -> (tempfile::TempDir, std::path::PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        (dir, path)
+    }
+
+    #[test]
+    fn a_rig_log_reads_with_its_notes_and_unread_currents() {
+        let mut text = format!("{RIG_HEADER}\n");
+        for k in 1..=40 {
+            text.push_str(&rig_row(k, 0.05));
+            text.push('\n');
+        }
+        text.push_str("# safe stop: carriage fault\n");
+        let (_d, path) = write("episode-00000-seed0.csv", &text);
+        let e = read_episode(&path).unwrap();
+        assert_eq!(e.len(), 40);
+        assert!((e.rate_hz - 20.0).abs() < 1e-6);
+        assert_eq!(e.measured[0], Some([1.49, 3.09, 0.01, -0.02, 0.001]));
+        assert_eq!(e.command[0], JointPair::new(1.5, 3.1));
+        assert_eq!((e.skipped_rows, e.held_commands), (0, 0));
+    }
+
+    #[test]
+    fn non_finite_rows_are_skipped_and_missing_commands_held() {
+        let mut text = format!("{RIG_HEADER}\n");
+        for k in 1..=10 {
+            let mut row = rig_row(k, 0.05);
+            if k == 4 {
+                row = row.replace(",0.01,", ",NaN,");
+            }
+            if k == 5 {
+                row = row.replace(",-0.02,", ",inf,");
+            }
+            if k == 6 {
+                row = row.replace(",1.5,3.1,", ",,3.3,");
+            }
+            text.push_str(&row);
+            text.push('\n');
+        }
+        let (_d, path) = write("e.csv", &text);
+        let e = read_episode(&path).unwrap();
+        assert_eq!(e.skipped_rows, 2);
+        assert_eq!(e.measured[3], None);
+        assert_eq!(e.measured[4], None);
+        assert_eq!(e.held_commands, 1);
+        assert_eq!(e.command[5], JointPair::new(1.5, 3.1), "the previous command is held");
+    }
+
+    #[test]
+    fn a_sim_timeseries_reads_by_its_own_column_names() {
+        let text = "time,hip_cmd,knee_cmd,hip,knee,fx_raw,fz_raw,my_raw,fx_filtered,fz_filtered,my_filtered\n\
+                    0.05,1,2,1.1,2.1,9,9,9,0.5,0.6,0.07\n0.10,1,2,1.1,2.1,9,9,9,0.5,0.6,0.07\n0.15,1,2,1.1,2.1,9,9,9,0.5,0.6,0.07\n";
+        let (_d, path) = write("timeseries.csv", text);
+        let e = read_episode(&path).unwrap();
+        assert_eq!(e.measured[1], Some([1.1, 2.1, 0.5, 0.6, 0.07]), "filtered, not raw, forces");
+    }
+
+    #[test]
+    fn bad_logs_are_refused_with_the_reason() {
+        let err = |text: &str| read_episode(&write("bad.csv", text).1).unwrap_err().to_string();
+        assert!(err("t_s,cmd_hip,cmd_knee,hip,knee,fx,fz\n0,1,1,1,1,1,1\n").contains("missing the my column"));
+        let mut rows = format!("{RIG_HEADER}\n");
+        for k in [1, 2, 2, 3] {
+            rows.push_str(&rig_row(k, 0.05));
+            rows.push('\n');
+        }
+        assert!(err(&rows).contains("do not increase"));
+        // Half the steps at 20 Hz, half at 50 Hz.
+        let mut mixed = format!("{RIG_HEADER}\n");
+        let mut t = 0.0;
+        for k in 0..40 {
+            t += if k < 20 { 0.05 } else { 0.02 };
+            mixed.push_str(&rig_row(k, 0.0).replacen(",0.0000,", &format!(",{t:.4},"), 1));
+            mixed.push('\n');
+        }
+        assert!(err(&mixed).contains("mixed control rates"));
+        assert!(err(&format!("{RIG_HEADER}\n")).contains("no row has a finite command"));
+        let dir = tempfile::tempdir().unwrap();
+        assert!(read_episodes(&[dir.path()]).unwrap_err().to_string().contains("holds no .csv file"));
+    }
 }

@@ -100,7 +100,7 @@ impl Default for CalibrationConfig {
             holdout_every: 5,
             warmup_s: 1.0,
             min_fit_s: 4.0,
-            max_evaluations: 300,
+            max_evaluations: 1000,
             bootstrap: 200,
             seed: 0,
         }
@@ -297,6 +297,14 @@ fn bias_rows((s, c): (f64, f64)) -> [[f64; 3]; 3] {
     [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
 }
 
+/// The residuals at a point and their Jacobian, per episode.
+struct Linearised {
+    jac: Vec<DMatrix<f64>>,
+    res: Vec<Vec<f64>>,
+    /// Replays of the training set it took.
+    evals: usize,
+}
+
 struct Problem<'a> {
     base: &'a TowingTankParams,
     knobs: &'a [Knob],
@@ -422,7 +430,7 @@ impl Problem<'_> {
         which: &[usize],
         eps: &[&Episode],
         central: bool,
-    ) -> Result<(Vec<DMatrix<f64>>, Vec<Vec<f64>>, usize), CalibrationError> {
+    ) -> Result<Linearised, CalibrationError> {
         let h = 0.005;
         let reps0 = self.replays(&self.params(u)?, eps)?;
         let r0 = self.residuals(&reps0, eps, bias);
@@ -468,7 +476,7 @@ impl Problem<'_> {
                 }
             }
         }
-        Ok((jac, r0, evals))
+        Ok(Linearised { jac, res: r0, evals })
     }
 }
 
@@ -545,7 +553,7 @@ fn split<'a>(
             )));
         }
     }
-    let held = |i: usize| cfg.holdout_every > 0 && (i + 1) % cfg.holdout_every == 0;
+    let held = |i: usize| cfg.holdout_every > 0 && (i + 1).is_multiple_of(cfg.holdout_every);
     let train: Vec<&Episode> = episodes.iter().enumerate().filter(|(i, _)| !held(*i)).map(|(_, e)| e).collect();
     let validation: Vec<&Episode> = episodes.iter().enumerate().filter(|(i, _)| held(*i)).map(|(_, e)| e).collect();
     if cfg.holdout_every > 0 && validation.is_empty() {
@@ -643,7 +651,7 @@ pub fn calibrate(
     if !linear.is_empty() {
         for pass in 0..2 {
             progress(Stage::LeastSquares, pass, 2);
-            let (jac, res, n) = problem.jacobian(&u, bias, &linear, &train, false)?;
+            let Linearised { jac, res, evals: n } = problem.jacobian(&u, bias, &linear, &train, false)?;
             evaluations += n;
             let (h, g) = normal_equations(&jac, &res, 0..train.len());
             let Some(step) = gauss_newton_step(&h, &g, 1e-9) else { break };
@@ -707,7 +715,7 @@ pub fn calibrate(
     let polish_passes = 3;
     for pass in 0..polish_passes {
         progress(Stage::Polish, pass, polish_passes + 1);
-        let (jac, res, n) = problem.jacobian(&u, bias, &all, &train, false)?;
+        let Linearised { jac, res, evals: n } = problem.jacobian(&u, bias, &all, &train, false)?;
         evaluations += n;
         let (h, g) = normal_equations(&jac, &res, 0..train.len());
         let Some(step) = gauss_newton_step(&h, &g, damping) else { break };
@@ -726,7 +734,7 @@ pub fn calibrate(
 
     // Uncertainty at the final point: central differences.
     progress(Stage::Polish, polish_passes, polish_passes + 1);
-    let (jac, res, n) = problem.jacobian(&u, bias, &all, &train, true)?;
+    let Linearised { jac, res, evals: n } = problem.jacobian(&u, bias, &all, &train, true)?;
     evaluations += n;
     progress(Stage::Polish, polish_passes + 1, polish_passes + 1);
     let (h, _) = normal_equations(&jac, &res, 0..train.len());
@@ -820,7 +828,7 @@ pub fn calibrate(
         })
         .collect();
     let explained = channels.iter().map(|c| c.validation.r2).sum::<f64>() / N_CHANNELS as f64;
-    if !(explained >= MIN_EXPLAINED) {
+    if explained.is_nan() || explained < MIN_EXPLAINED {
         problems.insert(
             0,
             format!(
