@@ -25,8 +25,23 @@ const PRESETS: [&str; 8] = [
 fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("quick");
-    let o = safeswim(&["reproduce", "--profile", "quick", "--no-progress", "--out", out.to_str().unwrap()]);
+    // A parameter file of its own (as `calibrate` writes one) reaches every stage.
+    let params = dir.path().join("calibrated.toml");
+    let default = safeswim_sim::params::DEFAULT_TOML;
+    std::fs::write(&params, default.replacen("factor = 0.3\n", "factor = 0.35\n", 1)).unwrap();
+    let params = params.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["reproduce", "--profile", "quick", "--no-progress", "--out", out.to_str().unwrap()];
+        args.extend(extra);
+        safeswim(&args)
+    };
+    let o = run(&["--params", params]);
     assert!(o.status.success(), "{}", text(&o));
+    let used = |p: &Path| safeswim_sim::TowingTankParams::load(p).unwrap();
+    assert_eq!(used(&out.join("params.toml")).hydro.folding.factor, 0.35);
+    for p in PRESETS {
+        assert_eq!(used(&out.join(format!("train/{p}-s0/params.toml"))), used(&out.join("params.toml")), "{p}");
+    }
 
     // Every stage left its files.
     for seed in [0, 1] {
@@ -110,7 +125,7 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
     let eval_before = read(&out.join("train/ppo-s1/eval.json"));
     // Remove one run and its evaluation: the rerun recomputes them, bit for bit.
     std::fs::remove_dir_all(out.join("train/ppo-s1")).unwrap();
-    let o2 = safeswim(&["reproduce", "--profile", "quick", "--no-progress", "--out", out.to_str().unwrap()]);
+    let o2 = run(&["--params", params]);
     assert!(o2.status.success(), "{}", text(&o2));
     assert!(text(&o2).contains("already done"), "{}", text(&o2));
     assert_eq!(std::fs::metadata(&ckpt).unwrap().modified().unwrap(), before, "a finished run was redone");
@@ -120,6 +135,10 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
     let o3 = safeswim(&["reproduce", "--profile", "paper", "--out", out.to_str().unwrap()]);
     assert!(!o3.status.success());
     assert!(text(&o3).contains("another profile"), "{}", text(&o3));
+    // ... and so are other simulator parameters (here the embedded default).
+    let o4 = run(&[]);
+    assert!(!o4.status.success());
+    assert!(text(&o4).contains("other simulator parameters"), "{}", text(&o4));
 }
 
 #[test]

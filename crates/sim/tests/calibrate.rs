@@ -144,6 +144,7 @@ fn a_parameter_without_effect_is_reported_unidentifiable() {
     };
     let fit = calibrate(&base, &logs, &cfg, &quiet).unwrap();
     assert!(!fit.identifiable);
+    assert!(fit.problems.iter().any(|p| p.contains("not independent")), "{:?}", fit.problems);
     let fold = fit.knobs.iter().find(|k| k.key == "hydro.folding.time_constant").unwrap();
     assert!(!fold.identified);
     let drag = fit.knobs.iter().find(|k| k.key == "hydro.coefficients.drag_mean").unwrap();

@@ -22,8 +22,9 @@
 //!
 //! Every `holdout_every`-th episode is held out; the report gives each channel's RMSE and R² on
 //! the training and held-out episodes, before and after calibration. A fit whose held-out R²
-//! does not show the model explaining the logs, or whose parameters the data do not pin down,
-//! says so ([`Calibration::identifiable`]) instead of presenting numbers.
+//! does not show the model explaining the logs, or whose parameters' effects are not independent,
+//! says so ([`Calibration::identifiable`]) instead of presenting numbers; a single parameter the
+//! data pin down poorly is flagged ([`Calibration::warnings`]).
 
 pub mod knob;
 pub mod log;
@@ -240,10 +241,15 @@ pub struct Calibration {
     pub train: Vec<EpisodeUse>,
     /// Held-out episodes.
     pub validation: Vec<EpisodeUse>,
-    /// Whether the model explains the logs and the data pin every fitted parameter down.
+    /// Whether the fit means anything: the calibrated model explains the held-out logs and the
+    /// fitted parameters' effects on them are independent. When false, the numbers are not a
+    /// calibration.
     pub identifiable: bool,
     /// Why not, when it is not.
     pub problems: Vec<String>,
+    /// Parameters the data pin down poorly (wide interval, or at a bound): their values are the
+    /// fit's best estimate given the others, not measurements.
+    pub warnings: Vec<String>,
     /// The calibrated parameter set.
     #[serde(skip)]
     pub params: TowingTankParams,
@@ -793,8 +799,9 @@ pub fn calibrate(
             }
         })
         .collect();
+    let mut warnings = Vec::new();
     for k in fitted.iter().filter(|k| !k.identified) {
-        problems.push(if k.at_bound {
+        warnings.push(if k.at_bound {
             format!("`{}` ran into a bound of its range [{}, {}]", k.key, k.min, k.max)
         } else {
             format!("`{}` is poorly determined: its 95 % interval spans more than a quarter of its range", k.key)
@@ -883,6 +890,7 @@ pub fn calibrate(
         validation: uses(&validation),
         identifiable: problems.is_empty(),
         problems,
+        warnings,
         params: calibrated,
         trace,
     })

@@ -63,6 +63,12 @@ pub struct ReproduceArgs {
     /// Worker threads for the search and the training runs (0 = one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Simulator parameter file (e.g. the `calibrated.toml` of `safeswim calibrate`) for every
+    /// stage that builds a simulator: the search, training, evaluation, gait recording and the
+    /// quadruped's limbs. The embedded default when omitted. A copy is kept as `params.toml` in
+    /// the output directory, which then refuses other parameters.
+    #[arg(long)]
+    pub params: Option<PathBuf>,
     /// Hide progress bars.
     #[arg(long)]
     pub no_progress: bool,
@@ -95,6 +101,10 @@ pub struct Layout {
 }
 
 impl Layout {
+    /// The simulator parameters every stage uses.
+    fn params(&self) -> PathBuf {
+        self.root.join("params.toml")
+    }
     fn bf(&self) -> PathBuf {
         self.root.join("bf")
     }
@@ -149,7 +159,7 @@ fn stage_bf(p: &Profile, l: &Layout, threads: usize) -> Result<()> {
         top: p.bf.top,
         demos: p.bf.demos,
         lift_metric: LiftMetric::Cost,
-        params: None,
+        params: Some(l.params()),
         threads,
         out: l.bf(),
         rig: None,
@@ -209,7 +219,7 @@ fn train_args(p: &Profile, l: &Layout, job: Job) -> TrainArgs {
         episodes: Some(p.train.episodes),
         config,
         sets: p.train.sets.clone(),
-        params: None,
+        params: Some(l.params()),
         demos: l.demos(),
         il: l.il_model(),
         out: Some(dir),
@@ -472,17 +482,43 @@ fn claim_directory(root: &Path, p: &Profile) -> Result<()> {
     write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
 }
 
+/// Keeps the simulator parameters of a reproduction in its directory, refusing a directory whose
+/// results came from other parameters (a directory from before parameters were recorded used the
+/// embedded default). `fresh`: the directory held no reproduction before this invocation.
+fn claim_params(l: &Layout, limb: &TowingTankParams, fresh: bool) -> Result<()> {
+    let path = l.params();
+    let prior = if path.exists() {
+        Some(TowingTankParams::load(&path).with_context(|| format!("{} is unreadable", path.display()))?)
+    } else if !fresh {
+        Some(TowingTankParams::default())
+    } else {
+        None
+    };
+    if prior.as_ref().is_some_and(|prior| prior != limb) {
+        bail!(
+            "{} holds a reproduction with other simulator parameters (see its params.toml); choose another --out",
+            l.root.display()
+        );
+    }
+    if !path.exists() {
+        write_atomic(&path, limb.to_toml_string().as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
 /// Runs the command.
 pub fn run(args: &ReproduceArgs) -> Result<()> {
     let p = resolve_profile(args)?;
     let root = args.out.clone().unwrap_or_else(|| PathBuf::from("runs/reproduce").join(&p.name));
+    let limb = crate::inputs::load_params(args.params.as_deref())?;
     ensure_dir(&root)?;
+    let l = Layout { root: root.clone() };
+    let fresh = !root.join("profile.toml").exists();
     claim_directory(&root, &p)?;
-    let l = Layout { root };
+    claim_params(&l, &limb, fresh)?;
     let mut timings: Timings =
         std::fs::read_to_string(l.timings()).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build().context("starting worker threads")?;
-    let limb = TowingTankParams::default();
     let timed = |name: &str, t0: Instant, timings: &mut Timings| -> Result<()> {
         timings.add(name, t0.elapsed().as_secs_f64());
         write_json(&l.timings(), timings)
