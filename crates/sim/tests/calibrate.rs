@@ -190,3 +190,25 @@ fn unusable_inputs_are_refused_before_any_fit() {
     // Nothing to hold out.
     assert!(msg(fit(&[], &logs[..2], 5)).contains("none to hold out"));
 }
+
+#[test]
+fn a_calibration_is_the_same_bit_for_bit_on_any_number_of_threads() {
+    let logs = episodes(&perturbed(), 6.0);
+    let cfg = CalibrationConfig {
+        keys: vec!["hydro.folding.factor".into(), "servo.position_gain_scale".into()],
+        max_evaluations: 30,
+        bootstrap: 30,
+        seed: 9,
+        ..CalibrationConfig::default()
+    };
+    let base = TowingTankParams::default();
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| calibrate(&base, &logs, &cfg, &quiet).unwrap())
+    };
+    let one = on(1);
+    assert_eq!(one, on(3));
+    // Another seed moves CMA-ES and the bootstrap: the seed is what decides.
+    let other = calibrate(&base, &logs, &CalibrationConfig { seed: 10, ..cfg.clone() }, &quiet).unwrap();
+    assert_ne!(one.knobs[0].ci95, other.knobs[0].ci95);
+}

@@ -1,6 +1,6 @@
 //! Calibrating the towing-tank simulator against recorded episodes (system identification).
 //!
-//! The logged joint *commands* are replayed through the simulator ([`replay`]), and the chosen
+//! The logged joint *commands* are replayed through the simulator ([`replay()`]), and the chosen
 //! parameters ([`knob`]) are fitted so that the simulated joint angles and filtered force and
 //! moment match the logged ones. Each channel's residual is divided by that channel's spread in
 //! the training logs, so radians and newtons weigh alike; a constant sensor-frame bias of the
