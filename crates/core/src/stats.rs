@@ -271,8 +271,9 @@ impl ConfidenceInterval {
     }
 }
 
-/// Quantile of sorted values with numpy's default linear interpolation ("type 7").
-fn quantile_sorted(x: &[f64], q: f64) -> f64 {
+/// Quantile `q ∈ [0, 1]` of sorted values with numpy's default linear interpolation ("type 7").
+/// `x` must not be empty.
+pub fn quantile_sorted(x: &[f64], q: f64) -> f64 {
     let h = (x.len() - 1) as f64 * q;
     let i = h.floor() as usize;
     if i + 1 >= x.len() {

@@ -36,6 +36,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 use replay::{replay, Replay};
+use safeswim_core::stats::quantile_sorted;
 use serde::Serialize;
 
 use crate::params::TowingTankParams;
@@ -511,19 +512,6 @@ fn gauss_newton_step(h: &DMatrix<f64>, g: &DVector<f64>, damping: f64) -> Option
     a.cholesky().map(|c| -c.solve(g))
 }
 
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let pos = q * (sorted.len() - 1) as f64;
-    let (i, f) = (pos.floor() as usize, pos - pos.floor());
-    if i + 1 < sorted.len() {
-        sorted[i] * (1.0 - f) + sorted[i + 1] * f
-    } else {
-        sorted[i]
-    }
-}
-
 /// Checks the episode set and splits it into training and held-out episodes.
 fn split<'a>(
     episodes: &'a [Episode],
@@ -774,7 +762,10 @@ pub fn calibrate(
     for d in &mut draws {
         d.sort_by(f64::total_cmp);
     }
-    let ci = |i: usize| [percentile(&draws[i], 0.025), percentile(&draws[i], 0.975)];
+    let ci = |i: usize| match draws[i].as_slice() {
+        [] => [f64::NAN; 2],
+        d => [quantile_sorted(d, 0.025), quantile_sorted(d, 0.975)],
+    };
 
     let values: Vec<f64> = knobs.iter().zip(&u).map(|(k, &x)| k.at(x)).collect();
     let fitted: Vec<FittedKnob> = knobs
