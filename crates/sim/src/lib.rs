@@ -17,6 +17,8 @@
 //! - [`Quadruped`]: the free-swimming robot, a 6-DoF rigid body in Fossen's form (rigid-body and
 //!   added mass, Coriolis, linear + quadratic damping, CG below CB) with four limbs P1..P4 in a
 //!   walled tank; [`QuadrupedParams`] its body and tank parameters (see [`quadruped`]).
+//! - [`flow`]: flow disturbances (Gauss–Markov current, tow speed fluctuation, Dryden
+//!   turbulence, cylinder wake), each exactly discretised and seeded.
 //! - [`calibrate`]: fitting the uncertain coefficients to recorded rig episodes (linear least
 //!   squares, CMA-ES, Gauss–Newton polish), with held-out validation and bootstrap intervals.
 //! - [`rollout`]: playing a sinusoidal gait through the env and its metrics (mean thrust, lift,
@@ -33,6 +35,7 @@
 #![deny(missing_docs)]
 
 pub mod calibrate;
+pub mod flow;
 pub mod fourbar;
 pub mod hydro;
 pub mod kinematics;

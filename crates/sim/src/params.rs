@@ -278,6 +278,10 @@ pub struct TowingTankParams {
     pub sensor: SensorParams,
     /// Filtering.
     pub filter: FilterConfig,
+    /// Flow disturbances: current, tow speed fluctuation, turbulence, wake. A file without the
+    /// table has still water (every term off), so files written before it existed still load.
+    #[serde(default)]
+    pub flow: crate::flow::FlowParams,
 }
 
 /// The coefficients that physics and published sources pin down least, with the range a
@@ -511,6 +515,7 @@ impl TowingTankParams {
         self.filter
             .validate(self.timing.sensor_rate_hz as f64)
             .map_err(|e| invalid(&format!("filter.{}", e.key), e.reason))?;
+        self.flow.validate(self.carriage.speed).map_err(|e| invalid(&format!("flow.{}", e.key), e.reason))?;
         Ok(())
     }
 }

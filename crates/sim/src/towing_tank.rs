@@ -12,6 +12,7 @@
 //! The observation, reward and forces of the control step come out of the last stage. Non-finite
 //! values anywhere end the episode with [`EnvError::NonFiniteSignal`] rather than a panic.
 
+use crate::flow::FlowField;
 use crate::kinematics::{LimbPose, Vec2};
 use crate::limb_servos::LimbServos;
 use crate::paddle::{LimbFlow, Paddle, PaddleLoad};
@@ -43,6 +44,7 @@ pub struct TowingTank {
     sensor: ForceSensor,
     chain: ForceChain,
     servos: LimbServos,
+    flow: FlowField,
     rng: SimRng,
     reset_pose: JointPair,
     phase_clock_hz: f64,
@@ -70,6 +72,7 @@ impl TowingTank {
             sensor: ForceSensor::new(&p.sensor, dt_physics),
             chain: force_chain(&p),
             servos: LimbServos::new(&p, p.reset)?,
+            flow: FlowField::new(&p.flow, p.carriage.speed, dt_physics),
             rng: SimRng::seed_from_u64(0),
             reset_pose: p.reset,
             phase_clock_hz: p.observation.phase_clock_hz,
@@ -173,7 +176,8 @@ impl TowingTank {
         let dt = self.dt_physics;
         self.servos.step(target, dt, &mut self.effort);
         let (pose, ratio) = self.servos.pose(&self.p);
-        let tow = LimbFlow::towed(self.p.carriage.speed);
+        self.flow.step();
+        let tow = LimbFlow { base: self.flow.mount_velocity(), pitch_rate: 0.0 };
         let origin = pose.point(self.p.sensor.position_on_shank);
         let load = self.paddle.step(&self.p, &pose, &tow, dt, origin);
         self.servos.carry(&load, origin, &pose, ratio);
@@ -230,8 +234,9 @@ impl Env for TowingTank {
         let tare = if self.p.sensor.tare { self.take_tare(&pose) } else { Wrench::ZERO };
         self.chain.reset(tare);
         // The carriage is now at speed: the flow around the still limb is taken as established,
-        // with every lag at its steady state.
-        let tow = LimbFlow::towed(self.p.carriage.speed);
+        // with every lag at its steady state (in the disturbed flow of the episode's start).
+        self.flow.reset(seed);
+        let tow = LimbFlow { base: self.flow.mount_velocity(), pitch_rate: 0.0 };
         self.paddle.reset(&self.p, &pose, &tow);
         let origin = pose.point(self.p.sensor.position_on_shank);
         let load = self.paddle.step(&self.p, &pose, &tow, self.dt_physics, origin);

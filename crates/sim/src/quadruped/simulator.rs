@@ -151,6 +151,14 @@ impl Quadruped {
     pub fn new(limb: &TowingTankParams, body: QuadrupedParams) -> Result<Self, ParamsError> {
         limb.validate()?;
         body.validate()?;
+        let f = &limb.flow;
+        if f.current.enabled || f.carriage.enabled || f.turbulence.enabled || f.wake.enabled {
+            // Refused rather than ignored: the free body does not feel the towing tank's flow terms yet.
+            return Err(ParamsError::Invalid {
+                key: "flow".into(),
+                reason: "flow disturbances act on the towing tank only; switch them off for the quadruped".into(),
+            });
+        }
         let reach = limb.limb.thigh_length + limb.limb.shank_length;
         let hip_depth = body.tank.start[2] + body.hips.z;
         if hip_depth + reach > 0.0 || hip_depth - reach < -body.tank.depth {
