@@ -53,6 +53,13 @@ impl Env for AnyEnv {
             AnyEnv::Rig(e) => e.step(action),
         }
     }
+
+    fn episode_params(&self) -> Vec<(String, f64)> {
+        match self {
+            AnyEnv::Sim(e) => e.episode_params(),
+            AnyEnv::Rig(e) => e.episode_params(),
+        }
+    }
 }
 
 /// Loads a rig file.

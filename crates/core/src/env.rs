@@ -197,4 +197,10 @@ pub trait Env {
 
     /// Applies one action for one control period.
     fn step(&mut self, action: Action) -> Result<Step, EnvError>;
+
+    /// The parameters drawn for the current episode by domain randomisation, `(dotted key,
+    /// value)` in key order; empty for an env that randomises nothing (the default).
+    fn episode_params(&self) -> Vec<(String, f64)> {
+        Vec::new()
+    }
 }

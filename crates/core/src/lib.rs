@@ -46,6 +46,7 @@ pub mod online_cycle;
 pub mod overrides;
 pub mod plant;
 pub mod primitive;
+pub mod randomize;
 pub mod spectrum;
 pub mod stats;
 pub mod wrench;

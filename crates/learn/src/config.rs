@@ -21,6 +21,7 @@ use crate::net_config::NetworkConfig;
 use crate::normalize::NormalizerMode;
 use crate::optim::AdamConfig;
 use crate::pid::PidConfig;
+use safeswim_core::randomize::Randomization;
 use safeswim_core::spectrum::CycleDetectionConfig;
 use serde::{Deserialize, Serialize};
 
@@ -114,6 +115,11 @@ pub struct PpoConfig {
     /// Constraints beyond the lift one ([`crate::constraint`]): `[[constraints]]` entries with
     /// a name, a cost signal, a limit and optional PID gains. Default: none.
     pub constraints: Vec<ConstraintConfig>,
+    /// Domain randomisation ([`safeswim_core::randomize`]): simulator parameters by dotted key,
+    /// each with a distribution, drawn afresh every episode from the episode's env seed (so a
+    /// resumed run draws the same values). Default: none.
+    #[serde(skip_serializing_if = "Randomization::is_empty")]
+    pub randomize: Randomization,
 
     // ---- advantages -------------------------------------------------------------------------
     /// Discount γ of reward and cost. Default: 0.99 (the paper asks for γ close to 1).
@@ -197,6 +203,7 @@ impl Default for PpoConfig {
             pid: PidConfig::default(),
             sum_norm: false,
             constraints: Vec::new(),
+            randomize: Randomization::default(),
             gamma: 0.99,
             gae_lambda: 0.95,
             epochs: 10,
@@ -258,6 +265,7 @@ impl PpoConfig {
     pub fn validate(&self) -> Result<()> {
         let unit = |x: f64| (0.0..=1.0).contains(&x);
         check(self.episodes > 0, "episodes", "must be ≥ 1")?;
+        self.randomize.validate().map_err(|e| invalid("randomize", e.to_string()))?;
         check(self.cost_limit.is_finite() && self.cost_limit >= 0.0, "cost_limit", "must be finite and ≥ 0")?;
         check(self.penalty_coef.is_finite() && self.penalty_coef >= 0.0, "penalty_coef", "must be ≥ 0")?;
         check(self.gamma > 0.0 && self.gamma <= 1.0, "gamma", "must lie in (0, 1]")?;

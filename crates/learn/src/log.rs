@@ -72,6 +72,9 @@ pub struct EpisodeLog {
     /// Every constraint's figures, in config order, when the run has more than one (empty
     /// otherwise: the unsuffixed columns say it all).
     pub constraints: Vec<ConstraintLog>,
+    /// The parameters domain randomisation drew for the episode (`Randomize/<key>`).
+    #[serde(default)]
+    pub randomized: Vec<(String, f64)>,
 }
 
 /// One constraint's figures of one episode.
@@ -134,18 +137,21 @@ impl EpisodeLog {
                 (format!("Eval/EpAvgCost/{n}"), c.eval_ep_avg_cost),
             ]);
         }
+        out.extend(self.randomized.iter().map(|(k, v)| (format!("Randomize/{k}"), *v)));
         out
     }
 
     /// The column names of a run whose constraints are named `constraints` (in order; one name
-    /// gives the single-constraint columns).
-    pub fn header(constraints: &[&str]) -> Vec<String> {
+    /// gives the single-constraint columns) and which randomises the parameters `randomized`
+    /// (dotted keys, in key order).
+    pub fn header(constraints: &[&str], randomized: &[&str]) -> Vec<String> {
         let named = if constraints.len() > 1 { constraints } else { &[] };
         let log = EpisodeLog {
             constraints: named
                 .iter()
                 .map(|n| ConstraintLog { name: n.to_string(), ..ConstraintLog::default() })
                 .collect(),
+            randomized: randomized.iter().map(|k| (k.to_string(), 0.0)).collect(),
             ..EpisodeLog::default()
         };
         log.columns().into_iter().map(|(k, _)| k).collect()
@@ -159,7 +165,7 @@ mod tests {
     #[test]
     fn header_names_are_unique_and_include_omnisafe_metrics() {
         for names in [&["lift"][..], &["lift", "load"]] {
-            let h = EpisodeLog::header(names);
+            let h = EpisodeLog::header(names, &[]);
             let mut sorted = h.clone();
             sorted.sort();
             sorted.dedup();
@@ -168,9 +174,14 @@ mod tests {
                 assert!(h.iter().any(|c| c == k), "{k}");
             }
         }
-        assert!(!EpisodeLog::header(&["lift"]).iter().any(|c| c.contains("/lift")));
-        let two = EpisodeLog::header(&["lift", "load"]);
-        for k in ["Metrics/EpCost/load", "Metrics/LagrangeMultiplier/lift", "Metrics/LagrangeMultiplier/load"] {
+        assert!(!EpisodeLog::header(&["lift"], &[]).iter().any(|c| c.contains("/lift")));
+        let two = EpisodeLog::header(&["lift", "load"], &["carriage.speed"]);
+        for k in [
+            "Metrics/EpCost/load",
+            "Metrics/LagrangeMultiplier/lift",
+            "Metrics/LagrangeMultiplier/load",
+            "Randomize/carriage.speed",
+        ] {
             assert!(two.iter().any(|c| c == k), "{k}");
         }
     }

@@ -21,6 +21,7 @@ use crate::sensor::{felt_load, rotate, to_sensor_frame, web_centroid, ForceSenso
 use crate::servo::Drive;
 use rand::SeedableRng;
 use safeswim_core::chain::ForceChain;
+use safeswim_core::randomize::Randomization;
 use safeswim_core::{Action, EffortSum, Env, EnvError, EnvSpec, JointPair, JointState, Observation, Step, Wrench};
 use std::f64::consts::TAU;
 
@@ -34,6 +35,14 @@ fn force_chain(p: &TowingTankParams) -> ForceChain {
     let sensor = (p.sensor.force_noise_std.max(1e-6), p.sensor.torque_noise_std.max(1e-8));
     let factor = (p.timing.sensor_rate_hz / p.timing.control_rate_hz) as usize;
     ForceChain::new(&p.filter, p.timing.sensor_rate_hz as f64, factor, p.filter.noise_or(sensor))
+}
+
+/// `base` with the drawn `values` at their dotted keys, validated.
+fn randomized(base: &TowingTankParams, values: &[(String, f64)]) -> Result<TowingTankParams, ParamsError> {
+    let p = safeswim_core::overrides::apply(base, &Randomization::overrides(values))
+        .map_err(|e| ParamsError::Invalid { key: "randomize".into(), reason: e.to_string() })?;
+    p.validate()?;
+    Ok(p)
 }
 
 /// The simulated towing tank. Implements [`Env`].
@@ -60,6 +69,9 @@ pub struct TowingTank {
     last_load: PaddleLoad,
     effort: EffortSum,
     dt_physics: f64,
+    /// Domain randomisation: the parameters it draws from, and what it drew for this episode.
+    randomize: Option<Box<(TowingTankParams, Randomization)>>,
+    drawn: Vec<(String, f64)>,
 }
 
 impl TowingTank {
@@ -86,8 +98,37 @@ impl TowingTank {
             last_load: PaddleLoad::default(),
             effort: EffortSum::default(),
             dt_physics,
+            randomize: None,
+            drawn: Vec::new(),
             p,
         })
+    }
+
+    /// Draws the parameters `r` names afresh at every reset, from the reset's seed, on top of
+    /// the current parameters. Refused unless both ends of every distribution give a valid
+    /// parameter file; an empty `r` switches randomisation off.
+    pub fn set_randomization(&mut self, r: Randomization) -> Result<(), ParamsError> {
+        let base = self.randomize.take().map(|b| b.0).unwrap_or_else(|| self.p.clone());
+        if r.is_empty() {
+            self.drawn.clear();
+            return self.rebuild(base);
+        }
+        r.validate().map_err(|e| ParamsError::Invalid { key: "randomize".into(), reason: e.to_string() })?;
+        for end in r.extremes() {
+            randomized(&base, &end)?;
+        }
+        self.randomize = Some(Box::new((base, r)));
+        Ok(())
+    }
+
+    /// Replaces the parameters by `p`, keeping the reset pose, phase clock and randomisation.
+    fn rebuild(&mut self, p: TowingTankParams) -> Result<(), ParamsError> {
+        let mut fresh = TowingTank::new(p)?;
+        fresh.reset_pose = self.reset_pose;
+        fresh.phase_clock_hz = self.phase_clock_hz;
+        fresh.randomize = self.randomize.take();
+        *self = fresh;
+        Ok(())
     }
 
     /// The parameters in use.
@@ -119,6 +160,9 @@ impl TowingTank {
     /// Sets the episode length in control steps.
     pub fn set_episode_steps(&mut self, steps: usize) {
         self.p.timing.episode_steps = steps.max(1);
+        if let Some(r) = &mut self.randomize {
+            r.0.timing.episode_steps = steps.max(1);
+        }
     }
 
     /// Time since the start of the episode (s).
@@ -220,6 +264,12 @@ impl Env for TowingTank {
     }
 
     fn reset(&mut self, seed: u64) -> Result<Observation, EnvError> {
+        if let Some(r) = &self.randomize {
+            let drawn = r.1.sample(seed);
+            let p = randomized(&r.0, &drawn).map_err(|e| EnvError::Device(e.to_string()))?;
+            self.rebuild(p).map_err(|e| EnvError::Device(e.to_string()))?;
+            self.drawn = drawn;
+        }
         self.rng = SimRng::seed_from_u64(seed);
         let pose0 = self.reset_pose;
         self.servos.reset(pose0);
@@ -253,6 +303,10 @@ impl Env for TowingTank {
             return Err(self.fail("observation at reset"));
         }
         Ok(obs)
+    }
+
+    fn episode_params(&self) -> Vec<(String, f64)> {
+        self.drawn.clone()
     }
 
     fn step(&mut self, action: Action) -> Result<Step, EnvError> {

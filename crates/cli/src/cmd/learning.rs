@@ -65,6 +65,17 @@ pub fn make_any_env(
     })
 }
 
+/// Switches on the learner config's domain randomisation (`[randomize]`); refused on a rig,
+/// whose physics cannot be drawn.
+pub fn randomize(env: &mut crate::rig_env::AnyEnv, r: &safeswim_core::randomize::Randomization) -> Result<()> {
+    use crate::rig_env::AnyEnv;
+    match env {
+        _ if r.is_empty() => Ok(()),
+        AnyEnv::Sim(t) => t.set_randomization(r.clone()).context("the config's [randomize] table"),
+        AnyEnv::Rig(_) => anyhow::bail!("[randomize] draws simulator parameters; a run on the rig cannot use it"),
+    }
+}
+
 /// A towing tank with the run's phase clock and reset pose.
 pub fn make_env(params: &TowingTankParams, phase_clock_hz: f64, reset_pose: JointPair) -> Result<TowingTank> {
     let mut env = TowingTank::new(params.clone())?;

@@ -6,7 +6,7 @@
 //! TensorBoard log gets a restart marker, so the resumed run is bit-identical to an
 //! uninterrupted one (wall-time columns aside).
 
-use crate::cmd::learning::{env_settings, load_config, load_demos, make_any_env};
+use crate::cmd::learning::{env_settings, load_config, load_demos, make_any_env, randomize};
 use crate::inputs::load_params;
 use crate::output::ensure_dir;
 use crate::plot::{write_panels, Panel, Series, PALETTE};
@@ -144,7 +144,8 @@ impl Session {
 /// has several).
 pub fn header(cfg: &PpoConfig) -> Vec<String> {
     let set = cfg.constraint_set();
-    EpisodeLog::header(&set.iter().map(|c| c.name.as_str()).collect::<Vec<_>>())
+    let randomized: Vec<&str> = cfg.randomize.0.keys().map(String::as_str).collect();
+    EpisodeLog::header(&set.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), &randomized)
 }
 
 fn start(args: &TrainArgs) -> Result<Session> {
@@ -187,7 +188,8 @@ fn start(args: &TrainArgs) -> Result<Session> {
     if let Some(r) = &rig {
         write_atomic(&dir.rig(), r.to_toml_string().as_bytes())?;
     }
-    let env = make_any_env(&params, rig.as_ref(), phase_clock_hz, reset_pose, Some(&dir.rig_log()))?;
+    let mut env = make_any_env(&params, rig.as_ref(), phase_clock_hz, reset_pose, Some(&dir.rig_log()))?;
+    randomize(&mut env, &cfg.randomize)?;
     let trainer = Trainer::new(cfg.clone(), init).context("setting up the trainer")?;
     let progress = ProgressLog::new(&dir.progress(), header(&cfg));
     let tb = EventWriter::create(&dir.tensorboard(), preset.name()).context("creating the TensorBoard log")?;
@@ -208,7 +210,8 @@ fn resume(root: &std::path::Path, rig_file: Option<&std::path::Path>) -> Result<
         None if dir.rig().exists() => Some(load_rig(&dir.rig())?),
         None => None,
     };
-    let env = make_any_env(&params, rig.as_ref(), info.phase_clock_hz, info.reset_pose, Some(&dir.rig_log()))?;
+    let mut env = make_any_env(&params, rig.as_ref(), info.phase_clock_hz, info.reset_pose, Some(&dir.rig_log()))?;
+    randomize(&mut env, &cfg.randomize)?;
     let trainer = Trainer::resume(&dir.checkpoint()).context("loading the checkpoint")?;
     let done = trainer.episode();
     let progress = ProgressLog::resume(&dir.progress(), header(&cfg), done as usize)?;

@@ -268,6 +268,7 @@ impl Trainer {
         let std = runner.action_std();
         let env_err = |step, source| LearnError::Env { episode: k, step, source };
         let mut obs = env.reset(episode_env_seed(self.cfg.seed, k)).map_err(|e| env_err(0, e))?;
+        let randomized = env.episode_params();
         self.buffer.start(obs.to_array());
         for step in 0..spec.episode_steps {
             let mean = runner
@@ -454,6 +455,7 @@ impl Trainer {
             time_rollout_s,
             time_update_s,
             constraints,
+            randomized,
         })
     }
 
