@@ -44,6 +44,7 @@ pub mod kalman;
 pub mod lhs;
 pub mod online_cycle;
 pub mod overrides;
+pub mod perturb;
 pub mod plant;
 pub mod primitive;
 pub mod randomize;
