@@ -66,6 +66,10 @@ enum Command {
     /// Wagner lag, servos) to recorded rig episodes by replaying their joint commands; writes
     /// calibrated.toml (usable with --params everywhere) and a fit report with uncertainties.
     Calibrate(cmd::calibrate::CalibrateArgs),
+    /// Evaluate trained runs over a sweep of perturbations (current, turbulence, coefficients,
+    /// servo derating, sensor noise, delays, dropped observations): per method and level the
+    /// reward, violation rate, mean cost and its CVaR 0.9, as JSON, a report and SVG curves.
+    Robustness(cmd::robustness::RobustnessArgs),
     /// Real hardware: `rig check` pings the devices of a rig file, `rig emulate` starts device
     /// emulators driven by the simulator, `rig bench` measures the 20 Hz loop.
     Rig(cmd::rig::RigArgs),
@@ -88,6 +92,7 @@ fn main() -> ExitCode {
         Command::Swim(a) => cmd::swim::run(a),
         Command::Reproduce(a) => cmd::reproduce::run(a),
         Command::Calibrate(a) => cmd::calibrate::run(a),
+        Command::Robustness(a) => cmd::robustness::run(a),
         Command::Rig(a) => cmd::rig::run(a),
     };
     match result {

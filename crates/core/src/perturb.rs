@@ -137,7 +137,10 @@ mod tests {
                 control_rate_hz: 20.0,
                 episode_steps: 100,
                 max_step: 0.1,
-                limits: JointLimits { hip: Interval { min: -10.0, max: 10.0 }, knee: Interval { min: -10.0, max: 10.0 } },
+                limits: JointLimits {
+                    hip: Interval { min: -10.0, max: 10.0 },
+                    knee: Interval { min: -10.0, max: 10.0 },
+                },
                 phase_clock_hz: 0.5,
             }
         }

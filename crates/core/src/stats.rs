@@ -271,6 +271,19 @@ impl ConfidenceInterval {
     }
 }
 
+/// Conditional value at risk CVaR_α of costs `x`: the mean of the worst `1 − α` fraction (the
+/// ⌈(1 − α)·n⌉ largest values, at least one), as risk-averse RL reports the tail of the cost
+/// distribution. `α ∈ [0, 1)`; NaN for no values.
+pub fn cvar(x: &[f64], alpha: f64) -> f64 {
+    if x.is_empty() {
+        return f64::NAN;
+    }
+    let mut v = x.to_vec();
+    v.sort_by(|a, b| b.total_cmp(a));
+    let k = (((1.0 - alpha) * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    v[..k].iter().sum::<f64>() / k as f64
+}
+
 /// Quantile `q ∈ [0, 1]` of sorted values with numpy's default linear interpolation ("type 7").
 /// `x` must not be empty.
 pub fn quantile_sorted(x: &[f64], q: f64) -> f64 {

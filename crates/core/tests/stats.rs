@@ -254,3 +254,15 @@ fn bad_input_is_a_typed_error() {
     let a: [&[f64]; 2] = [&ok, &ok];
     assert_eq!(probability_of_improvement_strata(&a, &one(&ok)), Err(StatsError::StrataMismatch { a: 2, b: 1 }));
 }
+
+#[test]
+fn cvar_is_the_mean_of_the_worst_tail() {
+    use safeswim_core::stats::cvar;
+    let ten: Vec<f64> = (1..=10).map(f64::from).collect();
+    assert_eq!(cvar(&ten, 0.9), 10.0, "the worst 10 % of ten values is the largest");
+    let twenty: Vec<f64> = (1..=20).rev().map(f64::from).collect();
+    assert_eq!(cvar(&twenty, 0.9), 19.5);
+    assert_eq!(cvar(&ten, 0.0), 5.5, "CVaR_0 is the mean");
+    assert_eq!(cvar(&[3.0, 1.0, 2.0], 0.9), 3.0, "at least one value");
+    assert!(cvar(&[], 0.9).is_nan());
+}

@@ -8,6 +8,7 @@ pub mod learning;
 pub mod record_gait;
 pub mod reproduce;
 pub mod rig;
+pub mod robustness;
 pub mod sim;
 pub mod swim;
 pub mod train;
