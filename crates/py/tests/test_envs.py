@@ -183,3 +183,22 @@ def test_params_file_replaces_the_embedded_default(tmp_path):
     with pytest.raises(ValueError, match="params_toml"):
         path.write_text("version = 1\n")
         gym.make("safeswim/TowingTank-v0", params_file=str(path))
+
+
+def test_flow_disturbances_are_settable_through_params():
+    def lifts(params):
+        env = gym.make("safeswim/TowingTank-v0", params={"sensor.noise": False, **params}, episode_steps=40)
+        env.reset(seed=3)
+        out = []
+        for _ in range(40):
+            _, _, _, _, info = env.step(np.zeros(2))
+            out.append(info["fz"])
+        return np.array(out)
+
+    calm = lifts({})
+    zero = lifts({"flow.turbulence.enabled": True})
+    turbulent = lifts({"flow.turbulence.enabled": True, "flow.turbulence.intensity": 0.2})
+    assert np.array_equal(calm, zero), "zero intensity changes nothing"
+    assert np.std(turbulent[10:]) > 10 * max(np.std(calm[10:]), 1e-9)
+    with pytest.raises(ValueError, match="intensity"):
+        gym.make("safeswim/TowingTank-v0", params={"flow.turbulence.intensity": -1.0})
