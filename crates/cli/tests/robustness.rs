@@ -4,27 +4,14 @@
 
 mod common;
 
-use common::{bin, ok, text, with_sets};
-use std::path::{Path, PathBuf};
-
-struct Fixture {
-    _dir: tempfile::TempDir,
-    root: PathBuf,
-}
+use common::{bin, ok, text, with_sets, Fixture};
+use std::path::Path;
 
 /// Two presets trained for three short episodes each.
 fn fixture() -> Fixture {
-    let dir = tempfile::tempdir().unwrap();
-    let root = dir.path().to_path_buf();
+    let f = Fixture::new(60);
+    let root = &f.root;
     let params = root.join("short.toml");
-    std::fs::write(&params, safeswim_sim::params::DEFAULT_TOML.replace("episode_steps = 360", "episode_steps = 60"))
-        .unwrap();
-    ok(bin()
-        .args(["bf-search", "--samples", "12", "--seconds", "3", "--top", "4", "--demos", "2", "--out"])
-        .arg(root.join("bf")));
-    ok(with_sets(
-        bin().args(["imitate", "--demos"]).arg(root.join("bf/demonstrations.json")).arg("--out").arg(root.join("il")),
-    ));
     for algo in ["ppo", "acppo-pid"] {
         let mut c = bin();
         c.args(["train", "--algo", algo, "--seed", "1", "--episodes", "3", "--no-progress", "--params"])
@@ -37,7 +24,7 @@ fn fixture() -> Fixture {
             .arg(root.join(algo));
         ok(with_sets(&mut c));
     }
-    Fixture { _dir: dir, root }
+    f
 }
 
 fn robustness(f: &Fixture, spec: &str, out: &Path) -> std::process::Output {

@@ -6,29 +6,13 @@
 
 mod common;
 
-use common::{bin, ok, with_sets};
-use std::path::{Path, PathBuf};
+use common::{bin, ok, with_sets, Fixture};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-struct Fixture {
-    _dir: tempfile::TempDir,
-    root: PathBuf,
-}
-
 fn fixture() -> Fixture {
-    let dir = tempfile::tempdir().unwrap();
-    let root = dir.path().to_path_buf();
-    let params = root.join("short.toml");
-    let text = safeswim_sim::params::DEFAULT_TOML.replace("episode_steps = 360", "episode_steps = 48");
-    std::fs::write(&params, text).unwrap();
-    ok(bin()
-        .args(["bf-search", "--samples", "12", "--seconds", "3", "--top", "4", "--demos", "2", "--out"])
-        .arg(root.join("bf")));
-    ok(with_sets(
-        bin().args(["imitate", "--demos"]).arg(root.join("bf/demonstrations.json")).arg("--out").arg(root.join("il")),
-    ));
-    Fixture { _dir: dir, root }
+    Fixture::new(48)
 }
 
 fn train(f: &Fixture, out: &Path) -> Command {

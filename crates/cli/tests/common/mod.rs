@@ -37,3 +37,33 @@ pub fn with_sets(cmd: &mut Command) -> &mut Command {
     }
     cmd
 }
+
+/// A scratch directory with a short-episode parameter file (`short.toml`), a small BF search
+/// (`bf/`) and the imitation model trained on it (`il/model.ckpt`): what `train` needs.
+pub struct Fixture {
+    _dir: tempfile::TempDir,
+    /// The directory.
+    pub root: std::path::PathBuf,
+}
+
+impl Fixture {
+    /// The fixture with episodes of `episode_steps` control steps.
+    pub fn new(episode_steps: usize) -> Self {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path().to_path_buf();
+        let text = safeswim_sim::params::DEFAULT_TOML
+            .replace("episode_steps = 360", &format!("episode_steps = {episode_steps}"));
+        std::fs::write(root.join("short.toml"), text).unwrap();
+        ok(bin()
+            .args(["bf-search", "--samples", "12", "--seconds", "3", "--top", "4", "--demos", "2", "--out"])
+            .arg(root.join("bf")));
+        ok(with_sets(
+            bin()
+                .args(["imitate", "--demos"])
+                .arg(root.join("bf/demonstrations.json"))
+                .arg("--out")
+                .arg(root.join("il")),
+        ));
+        Fixture { _dir: dir, root }
+    }
+}
