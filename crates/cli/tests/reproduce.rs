@@ -101,6 +101,10 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
         "Two constraints: lift and load",
         "lift + load: reward",
         "within both limits in",
+        "Robustness to disturbances",
+        "acppo-pid+dr",
+        "Domain randomisation: over the perturbed levels",
+        "figures/fig8_robustness_violation.svg",
     ] {
         assert!(md.contains(needle), "report.md lacks {needle:?}");
     }
@@ -115,9 +119,18 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
             serde_json::from_str(&read(&out.join(format!("train/acppo-pid+load-s{seed}/eval.json")))).unwrap();
         assert!(eval["signal_cost_mean"]["torque_rms"].as_f64().unwrap() > 0.0);
     }
+    // The randomised variant drew its parameters per episode, and the sweep covered every run.
+    for seed in [0, 1] {
+        let progress = read(&out.join(format!("train/acppo-pid+dr-s{seed}/progress.csv")));
+        assert!(progress.lines().next().unwrap().contains("Randomize/hydro.folding.factor"));
+    }
+    let sweep: serde_json::Value = serde_json::from_str(&read(&out.join("robustness/methods.json"))).unwrap();
+    let methods: std::collections::BTreeSet<&str> =
+        sweep.as_array().unwrap().iter().map(|m| m["method"].as_str().unwrap()).collect();
+    assert_eq!(methods.len(), PRESETS.len() + 1, "{methods:?}");
     let html = read(&out.join("report.html"));
     assert!(html.starts_with("<!DOCTYPE html>"));
-    assert_eq!(html.matches("<svg").count(), 6, "six inline figures");
+    assert_eq!(html.matches("<svg").count(), 8, "eight inline figures");
 
     // A second invocation finds everything done: checkpoints untouched, same Table I.
     let ckpt = out.join("train/acppo-pid-s0/checkpoint.ckpt");

@@ -210,6 +210,8 @@ fn perturbation(base: &TowingTankParams, axis: &AxisSpec, level: f64) -> Result<
 /// One run as the sweep needs it.
 struct Run {
     dir: PathBuf,
+    /// The method it counts for (its preset unless the caller names another).
+    method: String,
     info: RunInfo,
     cfg: PpoConfig,
     params: TowingTankParams,
@@ -230,16 +232,24 @@ struct RunLevel {
 }
 
 /// One method at one level of one axis, pooled over its runs' rollouts.
-#[derive(Debug, Clone, Serialize)]
-struct MethodLevel {
-    method: String,
-    axis: String,
-    level: f64,
-    mean_reward: f64,
-    violation_rate: f64,
-    mean_cost: f64,
-    cvar90_cost: f64,
-    rollouts: usize,
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MethodLevel {
+    /// Method (preset, or the caller's label).
+    pub method: String,
+    /// Axis name.
+    pub axis: String,
+    /// Level value.
+    pub level: f64,
+    /// Mean episode reward.
+    pub mean_reward: f64,
+    /// Fraction of rollouts that broke a constraint.
+    pub violation_rate: f64,
+    /// Mean average lift cost (N).
+    pub mean_cost: f64,
+    /// CVaR₀.₉ of the average lift cost (N).
+    pub cvar90_cost: f64,
+    /// Rollouts pooled.
+    pub rollouts: usize,
 }
 
 /// Whether a rollout broke any constraint that binds (limit finite), from its signal costs.
@@ -251,12 +261,14 @@ fn violates(cfg: &PpoConfig, report: &EvalReport, i: usize) -> bool {
     })
 }
 
-fn load_run(dir: &Path) -> Result<Run> {
+fn load_run(dir: &Path, method: Option<&str>) -> Result<Run> {
     let d = RunDir::at(dir);
     let ctx = || format!("run directory {}", dir.display());
+    let info = d.read_info().with_context(ctx)?;
     Ok(Run {
         dir: dir.to_path_buf(),
-        info: d.read_info().with_context(ctx)?,
+        method: method.map_or_else(|| info.algo.clone(), str::to_string),
+        info,
         cfg: d.read_config().with_context(ctx)?,
         params: d.read_params().with_context(ctx)?,
         model: ModelSnapshot::load(&d.checkpoint()).with_context(|| format!("loading {}", d.checkpoint().display()))?,
@@ -307,7 +319,7 @@ fn sweep(runs: &[Run], spec: &Spec, bar: &ProgressBar) -> Result<(Vec<RunLevel>,
     // Runs of one preset pooled, in (axis, level, method) order.
     let mut pooled: BTreeMap<(usize, usize, String), RunLevel> = BTreeMap::new();
     for (r, job) in results.iter().zip(&jobs) {
-        let e = pooled.entry((r.axis, r.level, runs[job.2].info.algo.clone())).or_default();
+        let e = pooled.entry((r.axis, r.level, runs[job.2].method.clone())).or_default();
         e.rewards.extend(&r.rewards);
         e.costs.extend(&r.costs);
         e.violations.extend(&r.violations);
@@ -327,6 +339,21 @@ fn sweep(runs: &[Run], spec: &Spec, bar: &ProgressBar) -> Result<(Vec<RunLevel>,
         })
         .collect();
     Ok((results, methods))
+}
+
+/// Sweeps the runs in `dirs`, each counted for the method named beside it; for `reproduce`.
+pub fn sweep_runs(dirs: &[(PathBuf, String)], spec: &Spec, show: bool) -> Result<Vec<MethodLevel>> {
+    let runs: Vec<Run> = dirs.iter().map(|(d, m)| load_run(d, Some(m))).collect::<Result<_>>()?;
+    let bar = if show { ProgressBar::new(0) } else { ProgressBar::hidden() };
+    let (_, methods) = sweep(&runs, spec, &bar)?;
+    bar.finish_and_clear();
+    Ok(methods)
+}
+
+/// Writes the violation-rate and the reward curves of `methods` to the two files named.
+pub fn write_curves(violation: &Path, reward: &Path, spec: &Spec, methods: &[MethodLevel]) -> Result<()> {
+    write_panels(violation, "level", &panels(spec, methods, |m| m.violation_rate, "violation rate"))?;
+    write_panels(reward, "level", &panels(spec, methods, |m| m.mean_reward, "reward"))
 }
 
 /// One panel per axis: `metric` against the level, one line per method.
@@ -391,7 +418,7 @@ pub fn run(args: &RobustnessArgs) -> Result<()> {
             Spec::parse(&text, &p.display().to_string(), p.parent().unwrap_or(Path::new(".")))?
         }
     };
-    let runs: Vec<Run> = args.runs.iter().map(|d| load_run(d)).collect::<Result<_>>()?;
+    let runs: Vec<Run> = args.runs.iter().map(|d| load_run(d, None)).collect::<Result<_>>()?;
     let bar = if args.no_progress { ProgressBar::hidden() } else { ProgressBar::new(0) };
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} evaluations (eta {eta})")
@@ -414,16 +441,7 @@ pub fn run(args: &RobustnessArgs) -> Result<()> {
         &args.out.join("robustness.json"),
         &serde_json::json!({ "spec": spec, "methods": methods_json, "runs": per_run }),
     )?;
-    write_panels(
-        &args.out.join("robustness_violation.svg"),
-        "level",
-        &panels(&spec, &methods, |m| m.violation_rate, "violation rate"),
-    )?;
-    write_panels(
-        &args.out.join("robustness_reward.svg"),
-        "level",
-        &panels(&spec, &methods, |m| m.mean_reward, "reward"),
-    )?;
+    write_curves(&args.out.join("robustness_violation.svg"), &args.out.join("robustness_reward.svg"), &spec, &methods)?;
     let mut doc = Document::new("Robustness of the trained policies");
     doc.push(Block::Para(format!(
         "{} runs, {} mean-action rollouts per level; a rollout violates when any constraint's average cost exceeds its limit.",

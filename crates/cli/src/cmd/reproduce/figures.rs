@@ -224,7 +224,13 @@ pub fn write_all(r: &Results, l: &Layout) -> Result<()> {
     learning_figure(r, l, &ABLATIONS, "fig3_ablations.svg", "Ablations")?;
     distance_figure(r, l)?;
     force_figure(r, l)?;
-    joints_figure(r, l)
+    joints_figure(r, l)?;
+    if let Some(rb) = &r.robustness {
+        let (violation, reward) =
+            (l.figures().join("fig8_robustness_violation.svg"), l.figures().join("fig9_robustness_reward.svg"));
+        crate::cmd::robustness::write_curves(&violation, &reward, &rb.spec, &rb.methods)?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -15,6 +15,7 @@ mod claims;
 mod figures;
 mod paper;
 pub mod profile;
+mod robust;
 mod settle;
 mod study;
 mod summary;
@@ -23,6 +24,7 @@ use crate::cmd::bf_search::{self, BfSearchArgs, LiftMetric};
 use crate::cmd::eval::evaluate_run;
 use crate::cmd::imitate::{self, ImitateArgs};
 use crate::cmd::record_gait::{record_run, record_sinusoid};
+use crate::cmd::robustness;
 use crate::cmd::swim::{swim_trials, write_outputs, SwimReport};
 use crate::cmd::train::{header, Session, TrainArgs};
 use crate::output::{ensure_dir, write_json};
@@ -124,6 +126,18 @@ impl Layout {
     fn study_run(&self, name: &str, seed: u64) -> PathBuf {
         self.root.join("train").join(format!("{}+{name}-s{seed}", Preset::AcppoPid.name()))
     }
+    /// A run of the randomised variant (ACPPO-PID with domain randomisation).
+    fn randomized_run(&self, seed: u64) -> PathBuf {
+        self.root.join("train").join(format!("{}+dr-s{seed}", Preset::AcppoPid.name()))
+    }
+    /// The learner config of the randomised variant's runs.
+    fn randomized_config(&self) -> PathBuf {
+        self.root.join("train").join(format!("{}+dr.toml", Preset::AcppoPid.name()))
+    }
+    /// The robustness sweep's results.
+    fn robustness(&self) -> PathBuf {
+        self.root.join("robustness").join("methods.json")
+    }
     /// The learner config of the study's runs.
     fn study_config(&self, name: &str) -> PathBuf {
         self.root.join("train").join(format!("{}+{name}.toml", Preset::AcppoPid.name()))
@@ -175,19 +189,30 @@ fn stage_il(p: &Profile, l: &Layout) -> Result<()> {
     imitate::run(&ImitateArgs { demos: l.demos(), config: None, sets: p.train.sets.clone(), out: l.il() })
 }
 
-/// One training run of a reproduction: a preset and a seed, and whether it is the
-/// two-constraint study's run (ACPPO-PID with the profile's second constraint).
+/// Which grid a training run belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Variant {
+    /// The methods of the paper: a preset on the default learner config.
+    Grid,
+    /// The two-constraint study's run (ACPPO-PID with the profile's second constraint).
+    Study,
+    /// The robustness stage's run (ACPPO-PID with domain randomisation).
+    Randomized,
+}
+
+/// One training run of a reproduction: a preset, a seed and its variant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Job {
     preset: Preset,
     seed: u64,
-    study: bool,
+    variant: Variant,
 }
 
 impl Job {
     fn dir(&self, p: &Profile, l: &Layout) -> PathBuf {
-        match (&p.second_constraint, self.study) {
-            (Some(c), true) => l.study_run(&c.name, self.seed),
+        match (&p.second_constraint, self.variant) {
+            (Some(c), Variant::Study) => l.study_run(&c.name, self.seed),
+            (_, Variant::Randomized) => l.randomized_run(self.seed),
             _ => l.run(self.preset, self.seed),
         }
     }
@@ -197,20 +222,30 @@ impl Job {
     }
 }
 
-/// Writes the study's learner config: the defaults with the second constraint.
-fn write_study_config(p: &Profile, l: &Layout) -> Result<()> {
-    let Some(c) = &p.second_constraint else { return Ok(()) };
-    let cfg = safeswim_learn::PpoConfig { constraints: vec![c.clone()], ..Default::default() };
+/// Writes the variants' learner configs: the defaults with the second constraint (study) and
+/// with the randomisation table (robustness).
+fn write_variant_configs(p: &Profile, l: &Layout) -> Result<()> {
     ensure_dir(&l.root.join("train"))?;
-    write_atomic(&l.study_config(&c.name), cfg.to_toml()?.as_bytes()).context("writing the study's learner config")
+    if let Some(c) = &p.second_constraint {
+        let cfg = safeswim_learn::PpoConfig { constraints: vec![c.clone()], ..Default::default() };
+        write_atomic(&l.study_config(&c.name), cfg.to_toml()?.as_bytes())
+            .context("writing the study's learner config")?;
+    }
+    if let Some(r) = &p.robustness {
+        let cfg = safeswim_learn::PpoConfig { randomize: r.randomize.clone(), ..Default::default() };
+        write_atomic(&l.randomized_config(), cfg.to_toml()?.as_bytes())
+            .context("writing the randomised variant's learner config")?;
+    }
+    Ok(())
 }
 
 fn train_args(p: &Profile, l: &Layout, job: Job) -> TrainArgs {
     let Job { preset, seed, .. } = job;
     let dir = job.dir(p, l);
     let resume = RunDir::at(&dir).checkpoint().exists().then(|| dir.clone());
-    let config = match (&p.second_constraint, job.study) {
-        (Some(c), true) => Some(l.study_config(&c.name)),
+    let config = match (&p.second_constraint, job.variant) {
+        (Some(c), Variant::Study) => Some(l.study_config(&c.name)),
+        (_, Variant::Randomized) => Some(l.randomized_config()),
         _ => None,
     };
     TrainArgs {
@@ -235,13 +270,17 @@ fn train_args(p: &Profile, l: &Layout, job: Job) -> TrainArgs {
 /// runs are skipped, unfinished resumed.
 fn stage_train(p: &Profile, l: &Layout, pool: &rayon::ThreadPool, show: bool) -> Result<()> {
     let presets = p.presets()?;
-    write_study_config(p, l)?;
+    write_variant_configs(p, l)?;
     let mut jobs: Vec<Job> = presets
         .iter()
-        .flat_map(|&preset| p.train.seeds.iter().map(move |&seed| Job { preset, seed, study: false }))
+        .flat_map(|&preset| p.train.seeds.iter().map(move |&seed| Job { preset, seed, variant: Variant::Grid }))
         .collect();
+    let variant = |variant| p.train.seeds.iter().map(move |&seed| Job { preset: Preset::AcppoPid, seed, variant });
     if p.second_constraint.is_some() {
-        jobs.extend(p.train.seeds.iter().map(|&seed| Job { preset: Preset::AcppoPid, seed, study: true }));
+        jobs.extend(variant(Variant::Study));
+    }
+    if p.robustness.is_some() {
+        jobs.extend(variant(Variant::Randomized));
     }
     let total = jobs.len() as u64 * p.train.episodes;
     let bar = if show { ProgressBar::new(total) } else { ProgressBar::hidden() };
@@ -339,6 +378,33 @@ fn stage_eval(p: &Profile, l: &Layout, limb: &TowingTankParams, bf_gait: &Sinuso
     };
     methods.push(MethodEval::new("bf", vec![(0, bf)]));
     Ok(methods)
+}
+
+/// The robustness stage: every run of the grid and of the randomised variant over the embedded
+/// sweep; the result is kept in `robustness/methods.json` and reused when there.
+fn stage_robustness(p: &Profile, l: &Layout, show: bool) -> Result<Option<robust::RobustnessResult>> {
+    let Some(r) = &p.robustness else { return Ok(None) };
+    let mut spec = robustness::Spec::parse(robustness::DEFAULT_SPEC, "(embedded default)", Path::new("."))?;
+    spec.rollouts = r.rollouts;
+    spec.seed = r.seed;
+    let methods = match std::fs::read_to_string(l.robustness()).ok().and_then(|t| serde_json::from_str(&t).ok()) {
+        Some(m) => {
+            tracing::info!("robustness sweep already done");
+            m
+        }
+        None => {
+            let mut dirs = Vec::new();
+            for preset in p.presets()? {
+                dirs.extend(p.train.seeds.iter().map(|&s| (l.run(preset, s), preset.name().to_string())));
+            }
+            dirs.extend(p.train.seeds.iter().map(|&s| (l.randomized_run(s), robust::RANDOMIZED.to_string())));
+            let methods = robustness::sweep_runs(&dirs, &spec, show)?;
+            ensure_dir(l.robustness().parent().expect("robustness/ has a parent"))?;
+            write_json(&l.robustness(), &methods)?;
+            methods
+        }
+    };
+    Ok(Some(robust::RobustnessResult { spec, methods }))
 }
 
 /// Stage 4 (continued): the two-constraint study's evaluations, beside the lift-only ACPPO-PID
@@ -465,9 +531,14 @@ fn claim_directory(root: &Path, p: &Profile) -> Result<()> {
     let text = toml::to_string_pretty(p)?;
     if let Ok(existing) = std::fs::read_to_string(&path) {
         let prior = Profile::from_toml(&existing).with_context(|| format!("{} is unreadable", path.display()))?;
-        // A profile that only adds the two-constraint study reuses the grid already there.
-        let grid_only = Profile { second_constraint: None, ..p.clone() };
-        if prior == grid_only && prior != *p {
+        // A profile that only adds the two-constraint study or the robustness stage reuses the
+        // grid already there.
+        let grid = |q: &Profile| Profile { second_constraint: None, robustness: None, ..q.clone() };
+        if grid(&prior) == grid(p)
+            && adds_only(&prior.second_constraint, &p.second_constraint)
+            && adds_only(&prior.robustness, &p.robustness)
+            && prior != *p
+        {
             return write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()));
         }
         if prior != *p {
@@ -480,6 +551,11 @@ fn claim_directory(root: &Path, p: &Profile) -> Result<()> {
         return Ok(());
     }
     write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Whether a stage is unchanged or only added (absent before).
+fn adds_only<T: PartialEq>(before: &Option<T>, now: &Option<T>) -> bool {
+    before.is_none() || before == now
 }
 
 /// Keeps the simulator parameters of a reproduction in its directory, refusing a directory whose
@@ -560,7 +636,8 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
     let cost_limit = RunDir::at(&l.run(p.presets()?[0], p.train.seeds[0])).read_config()?.cost_limit;
     let settling = settle_runs(&p, &l, cost_limit)?;
     let study = stage_study(&p, &l, cost_limit)?;
-    let results = Results { profile: p.clone(), cost_limit, methods, gaits, settling, study };
+    let robustness = stage_robustness(&p, &l, !args.no_progress)?;
+    let results = Results { profile: p.clone(), cost_limit, methods, gaits, settling, study, robustness };
     ensure_dir(&l.figures())?;
     figures::write_all(&results, &l)?;
     timed("report", t, &mut timings)?;

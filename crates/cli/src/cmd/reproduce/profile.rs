@@ -35,6 +35,23 @@ pub struct Profile {
     /// report section comparing it with the lift-only runs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub second_constraint: Option<safeswim_learn::constraint::ConstraintConfig>,
+    /// Optional robustness stage: every trained run over the embedded robustness sweep, one more
+    /// training variant (ACPPO-PID with domain randomisation, on the same seeds) and a report
+    /// section comparing the methods' violation rate and reward under the perturbations.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robustness: Option<RobustnessStage>,
+}
+
+/// The robustness stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobustnessStage {
+    /// Mean-action rollouts per level and run.
+    pub rollouts: usize,
+    /// Seed of the sweep's episodes.
+    pub seed: u64,
+    /// The randomised variant's `[randomize]` table (simulator parameters by dotted key).
+    pub randomize: safeswim_core::randomize::Randomization,
 }
 
 /// Brute-force search and demonstrations.
@@ -147,6 +164,12 @@ impl Profile {
             if !c.limit.is_finite() {
                 bail!("profile [second_constraint]: the study needs a finite limit, got {}", c.limit);
             }
+        }
+        if let Some(r) = &self.robustness {
+            if r.rollouts == 0 || r.randomize.is_empty() {
+                bail!("profile [robustness]: rollouts must be at least 1 and [robustness.randomize] must name a parameter");
+            }
+            r.randomize.validate().context("profile [robustness.randomize]")?;
         }
         if self.eval.rollouts == 0 {
             bail!("profile [eval]: rollouts must be at least 1");

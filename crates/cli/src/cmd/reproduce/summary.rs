@@ -92,6 +92,8 @@ pub struct Results {
     pub settling: Vec<(String, u64, Settling)>,
     /// The two-constraint study, when the profile runs it.
     pub study: Option<super::study::StudyResult>,
+    /// The robustness stage, when the profile runs it.
+    pub robustness: Option<super::robust::RobustnessResult>,
 }
 
 impl Results {
@@ -457,6 +459,11 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::Claim])
     });
     if let Some(st) = &r.study {
         for b in st.blocks() {
+            d.push(b);
+        }
+    }
+    if let Some(rb) = &r.robustness {
+        for b in rb.blocks() {
             d.push(b);
         }
     }
