@@ -186,19 +186,21 @@ def test_params_file_replaces_the_embedded_default(tmp_path):
 
 
 def test_flow_disturbances_are_settable_through_params():
-    def lifts(params):
-        env = gym.make("safeswim/TowingTank-v0", params={"sensor.noise": False, **params}, episode_steps=40)
+    def thrusts(params):
+        # Noise and drift off: in still water the resting limb's reading does not move.
+        quiet = {"sensor.noise": False, "sensor.drift": False}
+        env = gym.make("safeswim/TowingTank-v0", params={**quiet, **params}, episode_steps=40)
         env.reset(seed=3)
         out = []
         for _ in range(40):
             _, _, _, _, info = env.step(np.zeros(2))
-            out.append(info["fz"])
+            out.append(info["fx"])
         return np.array(out)
 
-    calm = lifts({})
-    zero = lifts({"flow.turbulence.enabled": True})
-    turbulent = lifts({"flow.turbulence.enabled": True, "flow.turbulence.intensity": 0.2})
+    calm = thrusts({})
+    zero = thrusts({"flow.turbulence.enabled": True})
+    turbulent = thrusts({"flow.turbulence.enabled": True, "flow.turbulence.intensity": 0.2})
     assert np.array_equal(calm, zero), "zero intensity changes nothing"
-    assert np.std(turbulent[10:]) > 10 * max(np.std(calm[10:]), 1e-9)
+    assert np.std(turbulent[10:]) > 0.005 > 100 * np.std(calm[10:]), (np.std(turbulent[10:]), np.std(calm[10:]))
     with pytest.raises(ValueError, match="intensity"):
         gym.make("safeswim/TowingTank-v0", params={"flow.turbulence.intensity": -1.0})
