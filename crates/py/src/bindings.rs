@@ -66,6 +66,7 @@ fn cost_config(window: usize, warmup: usize, update_every: usize) -> OnlineCycle
 
 /// A towing tank's configuration from the constructor's arguments; `cost` names the signal the
 /// step's cost is.
+#[allow(clippy::too_many_arguments)]
 fn tank_config(
     params_toml: Option<&str>,
     overrides: Vec<(String, String)>,
@@ -73,11 +74,17 @@ fn tank_config(
     cost_warmup: usize,
     cost_update_every: usize,
     cost: &str,
+    randomize_toml: Option<&str>,
 ) -> PyResult<TankConfig> {
+    let randomize = match randomize_toml {
+        None => Default::default(),
+        Some(text) => toml::from_str(text).map_err(|e| PyValueError::new_err(format!("randomize: {e}")))?,
+    };
     Ok(TankConfig {
         params: limb_params(params_toml, overrides)?,
         cost: cost_config(cost_window, cost_warmup, cost_update_every),
         cost_signal: tank_cost_signal(cost).map_err(value_err)?,
+        randomize,
     })
 }
 
@@ -110,7 +117,9 @@ impl PyTowingTank {
     #[new]
     #[pyo3(signature = (
         params_toml=None, overrides=Vec::new(), cost_window=256, cost_warmup=80, cost_update_every=10, cost="lift",
+        randomize_toml=None,
     ))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         params_toml: Option<&str>,
         overrides: Vec<(String, String)>,
@@ -118,8 +127,10 @@ impl PyTowingTank {
         cost_warmup: usize,
         cost_update_every: usize,
         cost: &str,
+        randomize_toml: Option<&str>,
     ) -> PyResult<Self> {
-        let cfg = tank_config(params_toml, overrides, cost_window, cost_warmup, cost_update_every, cost)?;
+        let cfg =
+            tank_config(params_toml, overrides, cost_window, cost_warmup, cost_update_every, cost, randomize_toml)?;
         Ok(PyTowingTank { core: TankCore::new(cfg).map_err(value_err)? })
     }
 
@@ -127,6 +138,11 @@ impl PyTowingTank {
     #[getter]
     fn cost_names(&self) -> Vec<&'static str> {
         tank_cost_names().to_vec()
+    }
+
+    /// The parameters domain randomisation drew for the current episode, `(key, value)`.
+    fn episode_params(&self) -> Vec<(String, f64)> {
+        safeswim_core::Env::episode_params(self.core.env())
     }
 
     /// Name of the signal the step's cost is.
@@ -190,7 +206,7 @@ impl PyTowingTankBatch {
     #[new]
     #[pyo3(signature = (
         n, params_toml=None, overrides=Vec::new(), cost_window=256, cost_warmup=80, cost_update_every=10,
-        parallel=false, cost="lift",
+        parallel=false, cost="lift", randomize_toml=None,
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -202,8 +218,10 @@ impl PyTowingTankBatch {
         cost_update_every: usize,
         parallel: bool,
         cost: &str,
+        randomize_toml: Option<&str>,
     ) -> PyResult<Self> {
-        let cfg = tank_config(params_toml, overrides, cost_window, cost_warmup, cost_update_every, cost)?;
+        let cfg =
+            tank_config(params_toml, overrides, cost_window, cost_warmup, cost_update_every, cost, randomize_toml)?;
         Ok(PyTowingTankBatch { batch: TankBatch::new(n, cfg, parallel).map_err(value_err)? })
     }
 

@@ -71,12 +71,19 @@ pub struct TankConfig {
     pub cost: OnlineCycleConfig,
     /// Which signal is the step's [`TankStep::cost`].
     pub cost_signal: CostSignal,
+    /// Simulator parameters drawn afresh at every reset (domain randomisation); empty: none.
+    pub randomize: safeswim_core::randomize::Randomization,
 }
 
 impl TankConfig {
     /// Default parameters and estimator; the cost is the lift.
     pub fn new(params: TowingTankParams) -> Self {
-        TankConfig { params, cost: OnlineCycleConfig::default(), cost_signal: CostSignal::Lift }
+        TankConfig {
+            params,
+            cost: OnlineCycleConfig::default(),
+            cost_signal: CostSignal::Lift,
+            randomize: Default::default(),
+        }
     }
 }
 
@@ -100,7 +107,8 @@ impl TankCore {
         cost_cfg.detection.sample_rate_hz = fs;
         cost_cfg.fallback_period_steps = cycle_length(fs, cfg.params.observation.phase_clock_hz);
         let cost = OnlineCycleCost::new(cost_cfg)?;
-        let env = TowingTank::new(cfg.params)?;
+        let mut env = TowingTank::new(cfg.params)?;
+        env.set_randomization(cfg.randomize)?;
         let chosen = CostSignal::ALL.iter().position(|&s| s == cfg.cost_signal).expect("ALL lists every signal");
         Ok(TankCore { env, cost, chosen, obs: [0.0; OBS_DIM], running: false })
     }

@@ -7,6 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 import safeswim
 from safeswim.envs import QuadrupedSwimEnv, SafetyToGymnasium, TowingTankEnv, TowingTankSafeEnv
+from safeswim.vector import TowingTankVec
 
 
 @pytest.mark.parametrize("env_id", safeswim.ENV_IDS)
@@ -204,3 +205,23 @@ def test_flow_disturbances_are_settable_through_params():
     assert np.std(turbulent[10:]) > 0.005 > 100 * np.std(calm[10:]), (np.std(turbulent[10:]), np.std(calm[10:]))
     with pytest.raises(ValueError, match="intensity"):
         gym.make("safeswim/TowingTank-v0", params={"flow.turbulence.intensity": -1.0})
+
+
+def test_domain_randomization_draws_per_reset_from_the_seed():
+    spec = {"carriage.speed": {"dist": "uniform", "low": 0.1, "high": 0.2}}
+    env = gym.make("safeswim/TowingTank-v0", randomize=spec, episode_steps=5)
+    _, a = env.reset(seed=1)
+    _, b = env.reset(seed=2)
+    _, again = env.reset(seed=1)
+    assert set(a["randomized"]) == {"carriage.speed"}
+    assert 0.1 <= a["randomized"]["carriage.speed"] <= 0.2
+    assert a["randomized"] == again["randomized"] != b["randomized"]
+    # The drawn speed is the one simulated.
+    assert f"speed = {again['randomized']['carriage.speed']!r}" in env.unwrapped.params_toml
+    with pytest.raises(ValueError, match="randomize"):
+        gym.make("safeswim/TowingTank-v0", randomize={"carriage.speed": {"dist": "beta", "low": 0, "high": 1}})
+    with pytest.raises(ValueError, match="speed"):
+        gym.make("safeswim/TowingTank-v0", randomize={"carriage.speed": {"dist": "uniform", "low": -1.0, "high": 0.1}})
+    vec = TowingTankVec(2, randomize=spec, episode_steps=5)
+    obs, _ = vec.reset(seed=0)
+    assert obs.shape == (2, 9)

@@ -62,6 +62,13 @@ def _overrides(params: Optional[Mapping[str, Any]], extra: Mapping[str, Any]) ->
     return [(k, _toml_literal(k, v)) for k, v in merged.items()]
 
 
+def _randomize_toml(randomize: Optional[Mapping[str, Mapping[str, Any]]]) -> Optional[str]:
+    """Domain randomisation as the TOML table the native side reads: one distribution per key."""
+    if not randomize:
+        return None
+    return "\n".join(f"{json.dumps(k)} = {_toml_literal(k, d)}" for k, d in randomize.items()) + "\n"
+
+
 def _read(path: Optional[str]) -> Optional[str]:
     if path is None:
         return None
@@ -139,6 +146,12 @@ class TowingTankEnv(gym.Env):
             analysed, samples before the first detection, steps between detections).
         cost: the signal ``info["cost"]`` (and the Safety-Gymnasium cost) carries, one of
             :attr:`cost_names`; default ``"lift"``.
+        randomize: domain randomisation: simulator parameters by dotted key, each with a
+            distribution drawn afresh at every reset from the reset's seed, e.g.
+            ``{"carriage.speed": {"dist": "uniform", "low": 0.12, "high": 0.18}}`` (``dist`` is
+            ``uniform``, ``log_uniform`` or ``normal`` with ``mean``, ``std``, ``low``, ``high``);
+            the reset's ``info["randomized"]`` holds the values drawn. Flow disturbances are
+            ordinary parameters (``params={"flow.turbulence.enabled": True, ...}``).
 
     Attributes:
         cost_names: the names of ``info["costs"]``, in order
@@ -160,12 +173,19 @@ class TowingTankEnv(gym.Env):
         cost_update_every: int = 10,
         render_mode: Optional[str] = None,
         cost: str = "lift",
+        randomize: Optional[Mapping[str, Mapping[str, Any]]] = None,
     ) -> None:
         extra = {"timing.episode_steps": episode_steps, "observation.phase_clock_hz": phase_clock_hz}
         if reset_pose is not None:
             extra["reset.hip"], extra["reset.knee"] = (float(x) for x in reset_pose)
         self._native = _native.TowingTank(
-            _read(params_file), _overrides(params, extra), cost_window, cost_warmup, cost_update_every, str(cost)
+            _read(params_file),
+            _overrides(params, extra),
+            cost_window,
+            cost_warmup,
+            cost_update_every,
+            str(cost),
+            _randomize_toml(randomize),
         )
         self.cost_names: Tuple[str, ...] = tuple(self._native.cost_names)
         self.cost_name: str = self._native.cost_name
@@ -182,7 +202,11 @@ class TowingTankEnv(gym.Env):
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         super().reset(seed=seed)
         obs = _vec(self._native.reset(_seed_from(self, seed))).astype(np.float32)
-        return obs, {"cost": 0.0, "costs": np.zeros(len(self.cost_names)), "cycle_steps": None}
+        info = {"cost": 0.0, "costs": np.zeros(len(self.cost_names)), "cycle_steps": None}
+        drawn = self._native.episode_params()
+        if drawn:
+            info["randomized"] = dict(drawn)
+        return obs, info
 
     def _step(self, action: Any):
         hip, knee = _check_action(action, 2).tolist()
@@ -302,7 +326,11 @@ class QuadrupedSwimEnv(gym.Env):
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         super().reset(seed=seed)
         obs = _vec(self._native.reset(_seed_from(self, seed))).astype(np.float32)
-        return obs, {"cost": 0.0, "costs": np.zeros(len(self.cost_names)), "cycle_steps": None}
+        info = {"cost": 0.0, "costs": np.zeros(len(self.cost_names)), "cycle_steps": None}
+        drawn = self._native.episode_params()
+        if drawn:
+            info["randomized"] = dict(drawn)
+        return obs, info
 
     def step(self, action: Any):
         a = _check_action(action, self._dim)

@@ -19,7 +19,7 @@ from gymnasium import spaces
 from gymnasium.vector.utils import batch_space
 
 from . import _native
-from .envs import _box, _overrides, _read
+from .envs import _box, _overrides, _randomize_toml, _read
 
 _F64 = np.float64
 
@@ -45,7 +45,7 @@ class TowingTankVec(gym.vector.VectorEnv):
         parallel: step the envs on rayon's thread pool instead of one after the other.
         **kwargs: as :class:`safeswim.envs.TowingTankEnv` (``params``, ``params_file``,
             ``episode_steps``, ``phase_clock_hz``, ``cost_window``, ``cost_warmup``,
-            ``cost_update_every``, ``cost``).
+            ``cost_update_every``, ``cost``, ``randomize``).
     """
 
     metadata = {"autoreset_mode": _NEXT_STEP, "render_modes": []}
@@ -62,6 +62,7 @@ class TowingTankVec(gym.vector.VectorEnv):
         cost_update_every: int = 10,
         parallel: bool = False,
         cost: str = "lift",
+        randomize: Optional[Mapping[str, Mapping[str, Any]]] = None,
     ) -> None:
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}")
@@ -76,6 +77,7 @@ class TowingTankVec(gym.vector.VectorEnv):
             cost_update_every,
             parallel,
             str(cost),
+            _randomize_toml(randomize),
         )
         self.cost_names = tuple(self._native.cost_names)
         self.cost_name = str(cost)
