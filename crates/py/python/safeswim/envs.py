@@ -326,11 +326,7 @@ class QuadrupedSwimEnv(gym.Env):
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         super().reset(seed=seed)
         obs = _vec(self._native.reset(_seed_from(self, seed))).astype(np.float32)
-        info = {"cost": 0.0, "costs": np.zeros(len(self.cost_names)), "cycle_steps": None}
-        drawn = self._native.episode_params()
-        if drawn:
-            info["randomized"] = dict(drawn)
-        return obs, info
+        return obs, {"cost": 0.0, "costs": np.zeros(len(self.cost_names)), "cycle_steps": None}
 
     def step(self, action: Any):
         a = _check_action(action, self._dim)
