@@ -108,11 +108,13 @@ impl TowingTank {
     /// the current parameters. Refused unless both ends of every distribution give a valid
     /// parameter file; an empty `r` switches randomisation off.
     pub fn set_randomization(&mut self, r: Randomization) -> Result<(), ParamsError> {
-        let base = self.randomize.take().map(|b| b.0).unwrap_or_else(|| self.p.clone());
+        let base = self.randomize.as_ref().map_or_else(|| self.p.clone(), |b| b.0.clone());
         if r.is_empty() {
+            self.randomize = None;
             self.drawn.clear();
             return self.rebuild(base);
         }
+        // A refused table leaves the env as it was.
         r.validate().map_err(|e| ParamsError::Invalid { key: "randomize".into(), reason: e.to_string() })?;
         for end in r.extremes() {
             randomized(&base, &end)?;

@@ -38,9 +38,11 @@ fn a_distribution_reaching_outside_the_valid_range_is_refused_up_front() {
     assert!(err.to_string().contains("drag_mean"), "{err}");
     let err = env.set_randomization(spec("hydro.nonsense", Distribution::Uniform { low: 0.0, high: 1.0 })).unwrap_err();
     assert!(err.to_string().contains("hydro.nonsense"), "{err}");
-    // Switching randomisation off restores the base parameters.
+    // Switching randomisation off restores the base parameters; a refused table changes nothing.
     env.set_randomization(spec("carriage.speed", Distribution::Uniform { low: 0.1, high: 0.2 })).unwrap();
+    assert!(env.set_randomization(spec("carriage.speed", Distribution::Uniform { low: -1.0, high: 0.2 })).is_err());
     env.reset(3).unwrap();
+    assert_eq!(env.episode_params()[0].0, "carriage.speed", "the earlier table still draws");
     env.set_randomization(Randomization::default()).unwrap();
     assert_eq!(env.params(), &TowingTankParams::default());
     assert!(env.episode_params().is_empty());
