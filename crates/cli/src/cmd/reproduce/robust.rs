@@ -90,7 +90,8 @@ impl RobustnessResult {
                 "violation rate, still water",
                 "violation rate, perturbed (mean)",
                 "worst level",
-                "reward kept",
+                "reward, still water",
+                "reward, perturbed (mean)",
             ]
             .map(String::from)
             .to_vec(),
@@ -169,5 +170,12 @@ mod tests {
         assert_eq!((s.reference_violation, s.perturbed_violation), (0.0, 0.75));
         assert_eq!(s.worst, ("a".to_string(), -0.2, 1.0));
         assert_eq!((s.reference_reward, s.perturbed_reward), (100.0, 70.0));
+        // The section's table has as many cells in each row as in its header.
+        let table = r.blocks().into_iter().find_map(|b| match b {
+            Block::Table { header, rows } => Some((header, rows)),
+            _ => None,
+        });
+        let (header, rows) = table.expect("a table");
+        assert!(rows.iter().all(|row| row.len() == header.len()), "{header:?} vs {rows:?}");
     }
 }
