@@ -95,6 +95,13 @@ pub struct CalibrationConfig {
     pub seed: u64,
 }
 
+impl CalibrationConfig {
+    /// The warm-up in control steps at `rate_hz`.
+    fn warmup_steps(&self, rate_hz: f64) -> usize {
+        (self.warmup_s * rate_hz).round() as usize
+    }
+}
+
 impl Default for CalibrationConfig {
     fn default() -> Self {
         Self {
@@ -304,6 +311,16 @@ fn bias_rows((s, c): (f64, f64)) -> [[f64; 3]; 3] {
     [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
 }
 
+/// The simulated channels of one step as the sensor with `bias` would read them.
+fn with_bias(sim: &[f64; N_CHANNELS], rot: (f64, f64), bias: [f64; 3]) -> [f64; N_CHANNELS] {
+    let rows = bias_rows(rot);
+    let mut out = *sim;
+    for (k, row) in rows.iter().enumerate() {
+        out[FIRST_FORCE + k] += row[0] * bias[0] + row[1] * bias[1] + row[2] * bias[2];
+    }
+    out
+}
+
 /// The residuals at a point and their Jacobian, per episode.
 struct Linearised {
     jac: Vec<DMatrix<f64>>,
@@ -333,18 +350,8 @@ impl Problem<'_> {
         rot: (f64, f64),
         bias: [f64; 3],
     ) -> [f64; N_CHANNELS] {
-        let rows = bias_rows(rot);
-        let mut r = [0.0; N_CHANNELS];
-        for c in 0..N_CHANNELS {
-            let offset = if c >= FIRST_FORCE {
-                let row = rows[c - FIRST_FORCE];
-                row[0] * bias[0] + row[1] * bias[1] + row[2] * bias[2]
-            } else {
-                0.0
-            };
-            r[c] = (sim[c] + offset - m[c]) / self.scale[c];
-        }
-        r
+        let read = with_bias(sim, rot, bias);
+        std::array::from_fn(|c| (read[c] - m[c]) / self.scale[c])
     }
 
     fn episode_sums(&self, rep: &Replay, ep: &Episode) -> Sums {
@@ -535,7 +542,7 @@ fn split<'a>(
             first.rate_hz
         )));
     }
-    let warmup = (cfg.warmup_s * rate).round() as usize;
+    let warmup = cfg.warmup_steps(rate);
     let need = (cfg.min_fit_s * rate).ceil() as usize;
     for e in episodes {
         let have = e.valid_after(warmup);
@@ -610,7 +617,7 @@ pub fn calibrate(
     }
     let (train, validation) = split(episodes, base, cfg)?;
     let rate = base.timing.control_rate_hz as f64;
-    let warmup = (cfg.warmup_s * rate).round() as usize;
+    let warmup = cfg.warmup_steps(rate);
 
     // Each channel's spread over the training logs scales its residuals.
     let mut scale = [0.0; N_CHANNELS];
@@ -813,8 +820,12 @@ pub fn calibrate(
     let check = if validation.is_empty() { &train } else { &validation };
     let s_train_base = scores(&problem, base, &train, base_bias)?;
     let s_train = scores(&problem, &calibrated, &train, bias)?;
-    let s_val_base = scores(&problem, base, check, base_bias)?;
-    let s_val = scores(&problem, &calibrated, check, bias)?;
+    // Without held-out episodes the training scores are the check: not computed twice.
+    let (s_val_base, s_val) = if validation.is_empty() {
+        (s_train_base, s_train)
+    } else {
+        (scores(&problem, base, check, base_bias)?, scores(&problem, &calibrated, check, bias)?)
+    };
     let channels: Vec<ChannelFit> = (0..N_CHANNELS)
         .map(|c| ChannelFit {
             channel: log::CHANNELS[c].to_string(),
@@ -840,26 +851,15 @@ pub fn calibrate(
 
     let ep = check[0];
     let (rep_base, rep_cal) = (replay(base, ep)?, replay(&calibrated, ep)?);
-    let with_bias = |rep: &Replay, b: [f64; 3]| -> Vec<[f64; N_CHANNELS]> {
-        rep.channels
-            .iter()
-            .zip(&rep.rotation)
-            .map(|(ch, &rot)| {
-                let rows = bias_rows(rot);
-                let mut out = *ch;
-                for k in 0..3 {
-                    out[FIRST_FORCE + k] += rows[k][0] * b[0] + rows[k][1] * b[1] + rows[k][2] * b[2];
-                }
-                out
-            })
-            .collect()
+    let read = |rep: &Replay, b: [f64; 3]| -> Vec<[f64; N_CHANNELS]> {
+        rep.channels.iter().zip(&rep.rotation).map(|(ch, &rot)| with_bias(ch, rot, b)).collect()
     };
     let trace = Trace {
         episode: ep.name.clone(),
         time: (1..=ep.len()).map(|k| k as f64 / rate).collect(),
         measured: ep.measured.clone(),
-        base: with_bias(&rep_base, base_bias),
-        calibrated: with_bias(&rep_cal, bias),
+        base: read(&rep_base, base_bias),
+        calibrated: read(&rep_cal, bias),
     };
     let uses = |eps: &[&Episode]| -> Vec<EpisodeUse> {
         eps.iter()
