@@ -378,6 +378,13 @@ impl TowingTankParams {
         JointPair::new(sum(self.limb.thigh_length), sum(0.0))
     }
 
+    /// The measurement noise the Kalman filter assumes (force N, torque N·m per sample): the
+    /// `[filter]` figures, or the sensor model's, kept positive so the gain stays defined when
+    /// noise is switched off.
+    pub fn filter_noise(&self) -> (f64, f64) {
+        self.filter.noise_or((self.sensor.force_noise_std.max(1e-6), self.sensor.torque_noise_std.max(1e-8)))
+    }
+
     /// Physics steps per control step.
     pub fn physics_per_control(&self) -> usize {
         (self.timing.physics_rate_hz / self.timing.control_rate_hz) as usize

@@ -29,12 +29,10 @@ use std::f64::consts::TAU;
 /// Gaussian noise values per sensor sample, portable and reproducible bit for bit from its seed.
 pub type SimRng = rand_pcg::Pcg64Mcg;
 
-/// The force chain for `p`'s rates and filter. The filter's measurement noise defaults to the
-/// sensor model's, kept positive so the gain stays defined when noise is switched off.
+/// The force chain for `p`'s rates and filter, with [`TowingTankParams::filter_noise`].
 fn force_chain(p: &TowingTankParams) -> ForceChain {
-    let sensor = (p.sensor.force_noise_std.max(1e-6), p.sensor.torque_noise_std.max(1e-8));
     let factor = (p.timing.sensor_rate_hz / p.timing.control_rate_hz) as usize;
-    ForceChain::new(&p.filter, p.timing.sensor_rate_hz as f64, factor, p.filter.noise_or(sensor))
+    ForceChain::new(&p.filter, p.timing.sensor_rate_hz as f64, factor, p.filter_noise())
 }
 
 /// `base` with the drawn `values` at their dotted keys, validated.

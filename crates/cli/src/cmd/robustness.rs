@@ -193,11 +193,12 @@ fn perturbation(base: &TowingTankParams, axis: &AxisSpec, level: f64) -> Result<
             p = knob::apply(base, &[k], &[level])?;
         }
         Kind::SensorNoise => {
-            let (f, t) = (base.sensor.force_noise_std, base.sensor.torque_noise_std);
-            p.filter.force_noise_std = Some(p.filter.force_noise_std.unwrap_or(f.max(1e-6)));
-            p.filter.torque_noise_std = Some(p.filter.torque_noise_std.unwrap_or(t.max(1e-8)));
-            p.sensor.force_noise_std = f * level;
-            p.sensor.torque_noise_std = t * level;
+            // The filter keeps the noise figures it was tuned with.
+            let (filter_f, filter_t) = base.filter_noise();
+            p.filter.force_noise_std = Some(filter_f);
+            p.filter.torque_noise_std = Some(filter_t);
+            p.sensor.force_noise_std = base.sensor.force_noise_std * level;
+            p.sensor.torque_noise_std = base.sensor.torque_noise_std * level;
         }
         Kind::ObservationDelay => q.observation_delay = level as usize,
         Kind::ActionDelay => q.action_delay = level as usize,
