@@ -117,6 +117,11 @@ struct FitKnob {
 }
 
 impl Spec {
+    /// The embedded default sweep ([`DEFAULT_SPEC`]).
+    pub fn embedded() -> Result<Spec> {
+        Spec::parse(DEFAULT_SPEC, "(embedded default)", Path::new("."))
+    }
+
     /// Parses `text` (from `origin`, whose directory `calibration` reports are relative to) and
     /// expands `calibration` axes; refuses anything malformed.
     pub fn parse(text: &str, origin: &str, dir: &Path) -> Result<Spec> {
@@ -413,7 +418,7 @@ pub fn table_blocks(methods: &[serde_json::Value]) -> Vec<Block> {
 /// Runs the command.
 pub fn run(args: &RobustnessArgs) -> Result<()> {
     let spec = match &args.spec {
-        None => Spec::parse(DEFAULT_SPEC, "(embedded default)", Path::new("."))?,
+        None => Spec::embedded()?,
         Some(p) => {
             let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
             Spec::parse(&text, &p.display().to_string(), p.parent().unwrap_or(Path::new(".")))?

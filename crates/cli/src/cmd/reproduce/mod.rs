@@ -384,7 +384,7 @@ fn stage_eval(p: &Profile, l: &Layout, limb: &TowingTankParams, bf_gait: &Sinuso
 /// sweep; the result is kept in `robustness/methods.json` and reused when there.
 fn stage_robustness(p: &Profile, l: &Layout, show: bool) -> Result<Option<robust::RobustnessResult>> {
     let Some(r) = &p.robustness else { return Ok(None) };
-    let mut spec = robustness::Spec::parse(robustness::DEFAULT_SPEC, "(embedded default)", Path::new("."))?;
+    let mut spec = robustness::Spec::embedded()?;
     spec.rollouts = r.rollouts;
     spec.seed = r.seed;
     let methods = match std::fs::read_to_string(l.robustness()).ok().and_then(|t| serde_json::from_str(&t).ok()) {
