@@ -151,8 +151,7 @@ impl Quadruped {
     pub fn new(limb: &TowingTankParams, body: QuadrupedParams) -> Result<Self, ParamsError> {
         limb.validate()?;
         body.validate()?;
-        let f = &limb.flow;
-        if f.current.enabled || f.carriage.enabled || f.turbulence.enabled || f.wake.enabled {
+        if limb.flow.any() {
             // Refused rather than ignored: the free body does not feel the towing tank's flow terms yet.
             return Err(ParamsError::Invalid {
                 key: "flow".into(),
