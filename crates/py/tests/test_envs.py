@@ -207,6 +207,24 @@ def test_flow_disturbances_are_settable_through_params():
         gym.make("safeswim/TowingTank-v0", params={"flow.turbulence.intensity": -1.0})
 
 
+def test_the_quadrupeds_tank_current_is_settable_through_quad_params():
+    def distance(quad_params):
+        env = gym.make("safeswim/QuadrupedSwim-v0", quad_params={"trial.duration": 2.0, **quad_params})
+        env.reset(seed=4)
+        total, truncated = 0.0, False
+        while not truncated:
+            _, reward, _, truncated, _ = env.step(np.zeros(4))
+            total += reward
+        return total
+
+    still = distance({})
+    # A robot released at rest in a 10 cm/s current is pushed downstream by it.
+    carried = distance({"current.enabled": True, "current.mean": [0.1, 0.0, 0.0], "current.wall_layer": 0.0})
+    assert carried > still + 0.01, (carried, still)
+    with pytest.raises(ValueError, match="current.wall_layer"):
+        gym.make("safeswim/QuadrupedSwim-v0", quad_params={"current.wall_layer": 5.0})
+
+
 def test_domain_randomization_draws_per_reset_from_the_seed():
     spec = {"carriage.speed": {"dist": "uniform", "low": 0.1, "high": 0.2}}
     env = gym.make("safeswim/TowingTank-v0", randomize=spec, episode_steps=5)

@@ -279,6 +279,13 @@ pub type FlowRng = rand_pcg::Pcg64Mcg;
 /// Offset that separates the disturbances' stream from the sensor's for the same episode seed.
 const STREAM: u64 = 0xF10E_D157_0000_0001;
 
+/// The disturbances' random stream for an episode's `seed`: apart from the stream the same
+/// seed gives the sensor (or the quadruped's start disturbance), so switching a flow term on
+/// reshuffles nothing else.
+pub fn stream(seed: u64) -> FlowRng {
+    FlowRng::seed_from_u64(seed ^ STREAM)
+}
+
 /// The disturbances of one episode, stepped once per physics step.
 #[derive(Debug, Clone)]
 pub struct FlowField {
@@ -308,7 +315,7 @@ impl FlowField {
             tow: tow_speed,
             mean_speed,
             dt,
-            rng: FlowRng::seed_from_u64(STREAM),
+            rng: stream(0),
             gauss: GaussianSampler::new(),
             current: [
                 GaussMarkov::new(c.mean[0], c.sigma[0], c.time_constant, dt),
@@ -330,7 +337,7 @@ impl FlowField {
     /// Starts an episode: every process from its stationary distribution, the wake at a random
     /// phase, all drawn from the disturbances' own stream for `seed`.
     pub fn reset(&mut self, seed: u64) {
-        self.rng = FlowRng::seed_from_u64(seed ^ STREAM);
+        self.rng = stream(seed);
         self.time = 0.0;
         let (rng, g) = (&mut self.rng, &self.gauss);
         for c in &mut self.current {

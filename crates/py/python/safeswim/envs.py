@@ -279,7 +279,9 @@ class QuadrupedSwimEnv(gym.Env):
         action_mode: ``"pairs"`` or ``"limbs"``.
         params, params_file: the limbs' (towing-tank) parameters, as for :class:`TowingTankEnv`.
         quad_params, quad_params_file: the body and tank (``crates/sim/params/quadruped.toml``),
-            e.g. ``{"trial.duration": 10.0}``.
+            e.g. ``{"trial.duration": 10.0}``; the tank's moving water is its ``current`` table,
+            e.g. ``{"current.enabled": True, "current.mean": [0.05, 0.0, 0.0]}`` (the limbs'
+            ``flow`` terms are the towing tank's and are refused here).
         cost: the signal ``info["cost"]`` carries, one of :attr:`cost_names`; default ``"lift"``.
 
     Attributes:

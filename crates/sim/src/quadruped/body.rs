@@ -59,6 +59,7 @@
 //! at the physics rate), then q is renormalised; the stages' quaternions are not unit, and R(q)
 //! is evaluated as R(q/|q|). M is inverted once.
 
+use super::current::TankCurrent;
 use super::params::QuadrupedParams;
 use crate::params::Water;
 
@@ -90,6 +91,18 @@ pub fn mat_vec(m: &Mat6, x: &Vec6) -> Vec6 {
         *o = row.iter().zip(x).map(|(a, b)| a * b).sum();
     }
     out
+}
+
+/// R v.
+#[inline]
+pub fn rotate(r: &Mat3, v: Vec3) -> Vec3 {
+    [0, 1, 2].map(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
+}
+
+/// Rᵀ v: a tank-frame vector in body coordinates when R is the body's attitude.
+#[inline]
+pub fn rotate_back(r: &Mat3, v: Vec3) -> Vec3 {
+    [0, 1, 2].map(|i| r[0][i] * v[0] + r[1][i] * v[1] + r[2][i] * v[2])
 }
 
 /// A quaternion (w, x, y, z) = w + x i + y j + z k; as an attitude, the unit quaternion that
@@ -303,6 +316,8 @@ pub struct RigidBody {
     quadratic: Vec6,
     weight: f64,
     buoyancy: f64,
+    /// ρ∇, the mass of the displaced water (kg).
+    fluid_mass: f64,
     r_g: Vec3,
     /// 1 − κ when the Munk reduction is on, else 0 (then the ideal C_A is used untouched).
     munk_loss: f64,
@@ -381,6 +396,7 @@ impl RigidBody {
             quadratic: p.damping.quadratic.to_array(),
             weight: m * water.gravity,
             buoyancy: water.density * water.gravity * b.displaced_volume,
+            fluid_mass: water.density * b.displaced_volume,
             r_g,
             munk_loss: if p.munk_moment.enabled { 1.0 - p.munk_moment.factor } else { 0.0 },
             lift: p.lift_damping.enabled.then(|| {
@@ -648,39 +664,111 @@ impl RigidBody {
         rhs
     }
 
+    /// ν̇ of the body in the tank's moving water `current` (held at its present free stream),
+    /// with the CB at `position`, attitude `q`, velocity over ground `nu` and the propulsors'
+    /// `tau`. With `v_c = Rᵀ V_c(x)` the water's velocity at the CB in body coordinates and
+    /// `ν_r = ν − [v_c; 0]` the velocity relative to it (Fossen 2011 §10.3):
+    ///
+    /// ```text
+    /// M ν̇_r = τ − C(ν_r)ν_r − D(ν_r)ν_r − g + τ_hull(ν_r) + [(ρ∇ − m) a; −m r_g × a]
+    /// ν̇ = ν̇_r + [−ω × v_c + a; 0],     a = Rᵀ G(x) R ν₁
+    /// ```
+    ///
+    /// G the current's velocity gradient: `a` is the water's acceleration along the body's path
+    /// in body coordinates. Fossen's `M_RB ν̇ + C_RB(ν)ν` equals `M_RB ν̇_r + C_RB(ν_r)ν_r` when
+    /// `ν̇_c = [−ω × v_c; 0]` (his Property 10.1, an identity of the Coriolis force vector);
+    /// the water's own acceleration `a` adds `−M_RB [a; 0]`, and the pressure gradient that
+    /// accelerates the water adds the Froude–Krylov force `ρ∇ a` at the CB. In a uniform steady
+    /// current the motion relative to the water is therefore exactly the still-water motion, and a
+    /// neutrally buoyant body with its CG at the CB is carried along without slip.
+    pub fn acceleration_in(&self, position: &Vec3, q: &Quat, nu: &Vec6, tau: &Vec6, current: &TankCurrent) -> Vec6 {
+        let r = quat_rotation(q);
+        let vc = rotate_back(&r, current.velocity(position));
+        let nu_r = [nu[0] - vc[0], nu[1] - vc[1], nu[2] - vc[2], nu[3], nu[4], nu[5]];
+        let over_ground = rotate(&r, [nu[0], nu[1], nu[2]]);
+        let g = current.gradient(position);
+        let a = rotate_back(&r, [0, 1, 2].map(|i| g[i][0] * over_ground[0] + g[i][1] * over_ground[1] + g[i][2] * over_ground[2]));
+        let mut rhs = self.rhs(position, q, &nu_r, tau);
+        let m = self.m_rb[0][0];
+        let lag = cross(self.r_g, a);
+        for i in 0..3 {
+            rhs[i] += (self.fluid_mass - m) * a[i];
+            rhs[3 + i] -= m * lag[i];
+        }
+        let mut acc = mat_vec(&self.m_inv, &rhs);
+        let turn = cross([nu[3], nu[4], nu[5]], vc);
+        for i in 0..3 {
+            acc[i] += a[i] - turn[i];
+        }
+        acc
+    }
+
+    /// The body's response to a sudden change `dv` (m/s, tank frame) of the water's velocity
+    /// around it: the impulse of the pressure gradient that changed it (Froude–Krylov, `ρ∇ Δv`
+    /// at the CB) and of the entrained water (`M_A Δν_c`), `M Δν = [ρ∇ Δv_b; 0] + M_A [Δv_b; 0]`,
+    /// `Δv_b = Rᵀ dv`. A neutrally buoyant body with its CG at the CB takes exactly the water's
+    /// change, so its velocity relative to the water does not jump.
+    pub fn follow_water(&self, s: &mut BodyState, dv: Vec3) {
+        let d = rotate_back(&s.rotation(), dv);
+        let change = [d[0], d[1], d[2], 0.0, 0.0, 0.0];
+        let mut impulse = mat_vec(&self.m_a, &change);
+        for i in 0..3 {
+            impulse[i] += self.fluid_mass * d[i];
+        }
+        let dnu = mat_vec(&self.m_inv, &impulse);
+        for (n, d) in s.nu.iter_mut().zip(dnu) {
+            *n += d;
+        }
+    }
+
     /// Advances `s` by `dt` (s) with the generalised force `tau` held: classical RK4 on
     /// (position, quaternion, ν), then the quaternion is renormalised.
     #[inline]
     pub fn step(&self, s: &mut BodyState, tau: &Vec6, dt: f64) {
-        let f = |x: &Vec3, q: &Quat, nu: &Vec6| {
+        rk4(s, dt, |x, q, nu| {
             let (v, qd) = kinematics(q, nu);
             (v, qd, self.acceleration(x, q, nu, tau))
-        };
-        fn add<const N: usize>(x: &[f64; N], k: &[f64; N], h: f64) -> [f64; N] {
-            let mut out = *x;
-            for i in 0..N {
-                out[i] += h * k[i];
-            }
-            out
-        }
-        let h = 0.5 * dt;
-        let x = &s.position;
-        let (k1x, k1q, k1n) = f(x, &s.attitude, &s.nu);
-        let (k2x, k2q, k2n) = f(&add(x, &k1x, h), &add(&s.attitude, &k1q, h), &add(&s.nu, &k1n, h));
-        let (k3x, k3q, k3n) = f(&add(x, &k2x, h), &add(&s.attitude, &k2q, h), &add(&s.nu, &k2n, h));
-        let (k4x, k4q, k4n) = f(&add(x, &k3x, dt), &add(&s.attitude, &k3q, dt), &add(&s.nu, &k3n, dt));
-        let w = dt / 6.0;
-        for i in 0..3 {
-            s.position[i] += w * (k1x[i] + 2.0 * k2x[i] + 2.0 * k3x[i] + k4x[i]);
-        }
-        for i in 0..4 {
-            s.attitude[i] += w * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
-        }
-        for i in 0..6 {
-            s.nu[i] += w * (k1n[i] + 2.0 * k2n[i] + 2.0 * k3n[i] + k4n[i]);
-        }
-        s.attitude = normalise(&s.attitude);
+        });
     }
+
+    /// As [`Self::step`] in the moving water `current` ([`Self::acceleration_in`]), the current
+    /// held at its present free stream over the step.
+    pub fn step_in(&self, s: &mut BodyState, tau: &Vec6, dt: f64, current: &TankCurrent) {
+        rk4(s, dt, |x, q, nu| {
+            let (v, qd) = kinematics(q, nu);
+            (v, qd, self.acceleration_in(x, q, nu, tau, current))
+        });
+    }
+}
+
+/// One classical RK4 step of (position, quaternion, ν) under the rates `f`, then the quaternion
+/// renormalised.
+#[inline]
+fn rk4(s: &mut BodyState, dt: f64, f: impl Fn(&Vec3, &Quat, &Vec6) -> (Vec3, Quat, Vec6)) {
+    fn add<const N: usize>(x: &[f64; N], k: &[f64; N], h: f64) -> [f64; N] {
+        let mut out = *x;
+        for i in 0..N {
+            out[i] += h * k[i];
+        }
+        out
+    }
+    let h = 0.5 * dt;
+    let x = &s.position;
+    let (k1x, k1q, k1n) = f(x, &s.attitude, &s.nu);
+    let (k2x, k2q, k2n) = f(&add(x, &k1x, h), &add(&s.attitude, &k1q, h), &add(&s.nu, &k1n, h));
+    let (k3x, k3q, k3n) = f(&add(x, &k2x, h), &add(&s.attitude, &k2q, h), &add(&s.nu, &k2n, h));
+    let (k4x, k4q, k4n) = f(&add(x, &k3x, dt), &add(&s.attitude, &k3q, dt), &add(&s.nu, &k3n, dt));
+    let w = dt / 6.0;
+    for i in 0..3 {
+        s.position[i] += w * (k1x[i] + 2.0 * k2x[i] + 2.0 * k3x[i] + k4x[i]);
+    }
+    for i in 0..4 {
+        s.attitude[i] += w * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
+    }
+    for i in 0..6 {
+        s.nu[i] += w * (k1n[i] + 2.0 * k2n[i] + 2.0 * k3n[i] + k4n[i]);
+    }
+    s.attitude = normalise(&s.attitude);
 }
 
 #[cfg(test)]
@@ -690,6 +778,7 @@ mod tests {
     //! definite, C skew-symmetric, D positive definite), and the integrator reproduces what
     //! follows from it: energy conservation, closed-form coast-downs, hydrostatic equilibrium.
     use super::*;
+    use crate::quadruped::current::TankCurrentParams;
     use approx::assert_relative_eq;
 
     fn water() -> Water {
@@ -976,10 +1065,9 @@ mod tests {
             let impulses = |s: &BodyState| {
                 let mnu = mat_vec(body.mass_matrix(), &s.nu);
                 let r = s.rotation();
-                let rot = |a: [f64; 3]| [0, 1, 2].map(|i| r[i][0] * a[0] + r[i][1] * a[1] + r[i][2] * a[2]);
-                let big_p = rot([mnu[0], mnu[1], mnu[2]]);
+                let big_p = rotate(&r, [mnu[0], mnu[1], mnu[2]]);
                 let xp = cross(s.position, big_p);
-                let l = rot([mnu[3], mnu[4], mnu[5]]);
+                let l = rotate(&r, [mnu[3], mnu[4], mnu[5]]);
                 (big_p, [l[0] + xp[0], l[1] + xp[1], l[2] + xp[2]])
             };
             let norm = |a: [f64; 3]| a.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -1011,5 +1099,92 @@ mod tests {
             assert!(nose_min < -vertical && nose_max > vertical, "{nose_min}, {nose_max}");
             assert!(fwd_min < -0.9 && fwd_max > 0.9, "{fwd_min}, {fwd_max}");
         }
+    }
+
+    fn current_in(p: &QuadrupedParams, c: TankCurrentParams, dt: f64) -> TankCurrent {
+        c.validate(&p.tank).unwrap();
+        let mut current = TankCurrent::new(&c, &p.tank, dt);
+        current.reset(7);
+        current
+    }
+
+    /// Galilean invariance: in water moving uniformly and steadily with V, a body moving with
+    /// ν = ν_still + [RᵀV; 0] moves exactly as in still water, shifted by V·t, with every hull
+    /// correction (Munk reduction, lift damping, tether, partial buoyancy) on.
+    #[test]
+    fn a_uniform_steady_current_only_carries_the_motion_along() {
+        let p = QuadrupedParams::default();
+        let body = RigidBody::new(&p, &water());
+        let (v, dt) = ([0.06, -0.025, 0.0], 1e-3);
+        let current = current_in(
+            &p,
+            TankCurrentParams { enabled: true, mean: v, sigma: [0.0; 3], time_constant: 5.0, shear: 0.0, wall_layer: 0.0 },
+            dt,
+        );
+        let tau = [0.3, 0.05, -0.1, 0.01, -0.02, 0.015];
+        let mut still = BodyState::from_eta(&[1.0, 0.1, -0.5, 0.05, -0.1, 0.3], &[0.1, 0.0, 0.02, 0.1, -0.05, 0.2]);
+        let mut moving = still;
+        let carried = |s: &BodyState| rotate_back(&s.rotation(), v);
+        let vb = carried(&still);
+        for i in 0..3 {
+            moving.nu[i] += vb[i];
+        }
+        for k in 1..=3000 {
+            body.step(&mut still, &tau, dt);
+            body.step_in(&mut moving, &tau, dt, &current);
+            let t = k as f64 * dt;
+            let vb = carried(&moving);
+            for i in 0..3 {
+                assert!((moving.position[i] - v[i] * t - still.position[i]).abs() < 1e-10, "x[{i}] at {t} s");
+                assert!((moving.nu[i] - vb[i] - still.nu[i]).abs() < 1e-10, "ν_r[{i}] at {t} s");
+                assert!((moving.nu[3 + i] - still.nu[3 + i]).abs() < 1e-10, "ω[{i}] at {t} s");
+            }
+        }
+        // The still-water motion is not trivial: the comparison would catch a current ignored.
+        assert!(still.nu.iter().any(|v| v.abs() > 0.05));
+    }
+
+    /// A neutrally buoyant body with its CG at the CB, left at rest in the water, is carried
+    /// along without slip (Morison: the pressure gradient that accelerates the water accelerates
+    /// the displaced mass with it), here through a meandering, sheared current inside the
+    /// side wall's and the floor's boundary layers.
+    #[test]
+    fn a_neutral_body_drifts_with_the_water_through_shear_and_boundary_layers() {
+        let mut p = QuadrupedParams::default();
+        p.body.centre_of_gravity = [0.0; 3];
+        let body = RigidBody::new(&p, &water());
+        let dt = 1e-3;
+        let mut current = current_in(
+            &p,
+            TankCurrentParams {
+                enabled: true,
+                mean: [0.05, 0.01, 0.004],
+                sigma: [0.01, 0.01, 0.005],
+                time_constant: 0.5,
+                shear: 0.04,
+                wall_layer: 0.3,
+            },
+            dt,
+        );
+        let mut s = BodyState::from_eta(&[1.0, 0.5, -0.8, 0.0, 0.0, 0.4], &[0.0; 6]);
+        let relative = |s: &BodyState, c: &TankCurrent| {
+            let vb = rotate_back(&s.rotation(), c.velocity(&s.position));
+            [s.nu[0] - vb[0], s.nu[1] - vb[1], s.nu[2] - vb[2], s.nu[3], s.nu[4], s.nu[5]]
+        };
+        let vb = rotate_back(&s.rotation(), current.velocity(&s.position));
+        s.nu[..3].copy_from_slice(&vb);
+        let start = s.position;
+        for _ in 0..3000 {
+            let change = current.step();
+            let dv = current.velocity_change(&s.position, &change);
+            body.follow_water(&mut s, dv);
+            body.step_in(&mut s, &[0.0; 6], dt, &current);
+            let r = relative(&s, &current);
+            assert!(r.iter().all(|v| v.abs() < 1e-9), "slips through the water: ν_r = {r:?}");
+        }
+        // It moved with the water and stayed inside the layers, where the water is slower.
+        let moved: f64 = (0..3).map(|i| (s.position[i] - start[i]).powi(2)).sum::<f64>().sqrt();
+        assert!(moved > 0.05, "moved {moved} m");
+        assert!(current.profile(&s.position).0 < 1.0);
     }
 }

@@ -11,9 +11,10 @@
 //! | P3   | rear-left   | (−L_x, +L_y, h)  | {P2, P3}      |
 //! | P4   | rear-right  | (−L_x, −L_y, h)  | {P1, P4}      |
 //!
-//! **Flow.** The water is still, so the limb's mount moves through it with the hip's velocity
-//! `ν₁ + ω × r_i`; its x and z components are the limb's [`LimbFlow::base`] and the body's
-//! pitch rate q its [`LimbFlow::pitch_rate`]. Roll and yaw rates move the limb plane only
+//! **Flow.** The limb's mount moves through the water with the hip's velocity `ν₁ + ω × r_i`
+//! less the water's own velocity there (`Rᵀ V_c` at the hip, [`super::current`]; zero in still
+//! water); its x and z components are the limb's [`LimbFlow::base`] and the body's pitch rate q
+//! its [`LimbFlow::pitch_rate`]. The water's sway component runs out of the limb plane. Roll and yaw rates move the limb plane only
 //! out of itself (ω × p has no in-plane part for p in the plane), and out-of-plane flow runs
 //! along the web's span, which the planar strip model does not load.
 //!
@@ -43,11 +44,12 @@ pub fn hip_positions(h: &HipPlacement) -> [Vec3; 4] {
     HIP_SIGNS.map(|[sx, sy]| [sx * h.x, sy * h.y, h.z])
 }
 
-/// The flow a limb with its hip at `hip` sees when the body moves with ν (still water).
+/// The flow a limb with its hip at `hip` sees when the body moves with ν through water moving
+/// with `water` at the hip (body frame; `[0; 3]` in still water).
 #[inline]
-pub fn limb_flow(hip: Vec3, nu: &Vec6) -> LimbFlow {
+pub fn limb_flow(hip: Vec3, nu: &Vec6, water: Vec3) -> LimbFlow {
     let w = cross([nu[3], nu[4], nu[5]], hip);
-    LimbFlow { base: [nu[0] + w[0], nu[2] + w[2]], pitch_rate: nu[4] }
+    LimbFlow { base: [nu[0] + w[0] - water[0], nu[2] + w[2] - water[2]], pitch_rate: nu[4] }
 }
 
 /// One limb's load on the body: in its own plane about its hip (the web's hydrodynamic load,
@@ -223,7 +225,7 @@ mod tests {
         let gait =
             SinusoidalGait { amp_hip: 1.0, amp_knee: 0.7, freq_hz: 0.6, phase: 1.2, offset_hip: 2.3, offset_knee: 3.1 };
         let half = 0.5 / gait.freq_hz;
-        let still = limb_flow(hips[0], &[0.0; 6]);
+        let still = limb_flow(hips[0], &[0.0; 6], [0.0; 3]);
         let mut a = Limb::new(&p, hips[0], gait.angles(0.0));
         let mut b = Limb::new(&p, hips[1], gait.angles(half));
         a.reset(&p, gait.angles(0.0), &still);
@@ -253,11 +255,14 @@ mod tests {
     fn hip_flow_includes_the_rotation_of_the_body() {
         let hip = [0.18, 0.1, -0.03];
         // Pure yaw: ω × r = (0,0,r) × (x,y,z) = (−r y, r x, 0); only the x part is in the limb plane.
-        let f = limb_flow(hip, &[0.0, 0.0, 0.0, 0.0, 0.0, 0.5]);
+        let f = limb_flow(hip, &[0.0, 0.0, 0.0, 0.0, 0.0, 0.5], [0.0; 3]);
         assert_eq!(f.base, [-0.5 * 0.1, 0.0]);
         // Pure pitch: (0,q,0) × (x,y,z) = (q z, 0, −q x), and the pitch rate is passed on.
-        let f = limb_flow(hip, &[0.1, 0.0, 0.0, 0.0, 0.2, 0.0]);
+        let f = limb_flow(hip, &[0.1, 0.0, 0.0, 0.0, 0.2, 0.0], [0.0; 3]);
         assert_eq!(f.base, [0.1 + 0.2 * -0.03, -0.2 * 0.18]);
         assert_eq!(f.pitch_rate, 0.2);
+        // A hip moving with the water feels no flow; the water's sway is out of the limb plane.
+        let f = limb_flow(hip, &[0.05, 0.0, -0.01, 0.0, 0.0, 0.0], [0.05, 0.3, -0.01]);
+        assert_eq!(f.base, [0.0, 0.0]);
     }
 }

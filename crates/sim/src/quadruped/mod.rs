@@ -12,7 +12,8 @@
 //!   pitch and yaw, the stern tether's drag, and the buoyancy lost while the envelope breaches
 //!   the surface; [`estimates`]: where the body's default added mass, inertia, damping and lift
 //!   damping come from; [`limbs`]: placement, flow and net wrench of the four limbs; [`tank`]:
-//!   walls and floor as inelastic contacts, the surface only as a last resort.
+//!   walls and floor as inelastic contacts, the surface only as a last resort; [`current`]: the
+//!   tank's water moving in time and with position, which body and limbs feel relative to it.
 //!
 //! ```
 //! use safeswim_core::JointPair;
@@ -27,6 +28,7 @@
 //! ```
 
 pub mod body;
+pub mod current;
 pub mod estimates;
 pub mod limbs;
 pub mod params;
@@ -35,6 +37,7 @@ pub mod tank;
 #[cfg(test)]
 mod trials;
 
+pub use current::{TankCurrent, TankCurrentParams};
 pub use limbs::{LimbLoad, LIMB_NAMES};
 pub use params::QuadrupedParams;
 pub use simulator::{QuadError, QuadState, QuadStep, Quadruped};

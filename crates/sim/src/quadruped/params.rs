@@ -8,6 +8,7 @@
 //! documents each value's unit and source; as for the towing tank, every key must be given and
 //! unknown keys are refused.
 
+use super::current::TankCurrentParams;
 use crate::params::{parse_toml, read_params_file, ParamsError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -237,6 +238,9 @@ pub struct QuadrupedParams {
     pub process_noise: ProcessNoise,
     /// Trial.
     pub trial: Trial,
+    /// The tank's current; absent from a file, still water.
+    #[serde(default)]
+    pub current: TankCurrentParams,
 }
 
 impl Default for QuadrupedParams {
@@ -377,6 +381,7 @@ impl QuadrupedParams {
         non_negative("process_noise.force_std", self.process_noise.force_std)?;
         non_negative("process_noise.moment_std", self.process_noise.moment_std)?;
         positive("trial.duration", self.trial.duration)?;
+        self.current.validate(&self.tank)?;
         Ok(())
     }
 }

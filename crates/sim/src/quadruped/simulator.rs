@@ -5,12 +5,15 @@
 //! `physics_rate_hz / control_rate_hz` physics sub-steps, each in this order:
 //! 1. **servos** of every limb track their set-point, ramped from the previous one as on the
 //!    towing tank;
+//! 0. **water** (with `[current]` on): the tank's current advances one step and the body takes
+//!    the impulse of its change ([`RigidBody::follow_water`]);
 //! 2. **limb loads**: each limb's servos move against the web's last load, then its kinematics
-//!    and web load in the flow the body's current motion gives its hip ([`limb_flow`]), moment
-//!    about its hip, plus the reaction of the thigh's inertia;
+//!    and web load in the flow the body's motion relative to the water gives its hip
+//!    ([`limb_flow`]), moment about its hip, plus the reaction of the thigh's inertia;
 //! 3. **propulsor wrench**: the loads as body-frame wrenches about the CB, summed
 //!    ([`net_wrench`]), plus optional process noise;
-//! 4. **body**: the rigid body advances one RK4 step with that wrench held;
+//! 4. **body**: the rigid body advances one RK4 step with that wrench held, in the water's
+//!    frame when the current is on ([`RigidBody::step_in`]);
 //! 5. **tank**: the walls and floor keep the body's box inside, and the surface keeps at least
 //!    its lowest point in the water ([`Tank::constrain`]; with the free-surface model off the
 //!    surface is a lid).
@@ -19,7 +22,8 @@
 //! force/torque sensor). Runs are deterministic bit for bit given the reset seed; a non-finite
 //! value ends the trial with [`QuadError::NonFinite`] instead of a panic.
 
-use super::body::{BodyState, RigidBody, Vec6};
+use super::body::{rotate, rotate_back, BodyState, RigidBody, Vec3, Vec6};
+use super::current::TankCurrent;
 use super::limbs::{hip_positions, limb_flow, net_wrench, Limb, LimbLoad};
 use super::params::QuadrupedParams;
 use super::tank::Tank;
@@ -57,6 +61,9 @@ pub struct QuadStep {
     pub joints: [JointState; 4],
     /// Motor torque and electrical power of P1..P4's servos over the step.
     pub efforts: [JointEffort; 4],
+    /// The water's velocity at the CB at the end of the step (m/s, tank frame; zero in still
+    /// water).
+    pub water: [f64; 3],
     /// True when the body touched a wall, the floor or the surface during the step.
     pub wall_contact: bool,
     /// True when the top of the body's box was at or above the water line after some physics
@@ -134,6 +141,7 @@ pub struct Quadruped {
     p: QuadrupedParams,
     body: RigidBody,
     tank: Tank,
+    current: TankCurrent,
     limbs: [Limb; 4],
     state: BodyState,
     rng: SimRng,
@@ -152,10 +160,10 @@ impl Quadruped {
         limb.validate()?;
         body.validate()?;
         if limb.flow.any() {
-            // Refused rather than ignored: the free body does not feel the towing tank's flow terms yet.
+            // Refused rather than ignored: the towing tank's terms live in the limb plane of a towed rig.
             return Err(ParamsError::Invalid {
                 key: "flow".into(),
-                reason: "flow disturbances act on the towing tank only; switch them off for the quadruped".into(),
+                reason: "the limb file's [flow] terms act on the towing tank; the quadruped's water moves with the [current] table of its body file".into(),
             });
         }
         let reach = limb.limb.thigh_length + limb.limb.shank_length;
@@ -171,9 +179,11 @@ impl Quadruped {
         let hips = hip_positions(&body.hips);
         let pose = limb.reset;
         let limbs = hips.map(|h| Limb::new(limb, h, pose));
+        let dt = 1.0 / limb.timing.physics_rate_hz as f64;
         Ok(Quadruped {
             body: RigidBody::new(&body, &limb.water),
             tank: Tank::new(&body),
+            current: TankCurrent::new(&body.current, &body.tank, dt),
             limbs,
             state: BodyState::default(),
             rng: SimRng::seed_from_u64(0),
@@ -181,7 +191,7 @@ impl Quadruped {
             setpoints: [pose; 4],
             steps: 0,
             running: false,
-            dt: 1.0 / limb.timing.physics_rate_hz as f64,
+            dt,
             limb_params: limb.clone(),
             p: body,
         })
@@ -241,7 +251,8 @@ impl Quadruped {
 
     /// Starts a trial: the body at `tank.start`, level, heading +x and at rest, moved by the
     /// seeded start disturbances (when enabled; every seed, 0 included, disturbs), limbs at
-    /// rest at `pose` (servo coordinates). The seed also drives the process noise.
+    /// rest at `pose` (servo coordinates). The seed also drives the process noise and, on its
+    /// own stream, the tank's current.
     pub fn reset(&mut self, seed: u64, pose: [JointPair; 4]) -> Result<QuadState, QuadError> {
         self.start(seed, pose, self.p.disturbance.enabled)
     }
@@ -251,13 +262,28 @@ impl Quadruped {
         self.start(0, pose, false)
     }
 
-    fn start(&mut self, seed: u64, pose: [JointPair; 4], disturb: bool) -> Result<QuadState, QuadError> {
+    /// Starts a trial with the body in `state` instead of at the start line (no start
+    /// disturbance), limbs at rest at `pose` with the web's lags settled in the flow that state
+    /// gives them; `seed` drives the process noise and the current. E.g. a body released
+    /// drifting with the water: `nu` the current's velocity.
+    pub fn reset_at(&mut self, seed: u64, state: QuadState, pose: [JointPair; 4]) -> Result<QuadState, QuadError> {
+        self.check_pose(&pose)?;
+        self.rng = SimRng::seed_from_u64(seed);
+        self.begin(seed, pose, BodyState::from_eta(&state.eta, &state.nu))
+    }
+
+    fn check_pose(&self, pose: &[JointPair; 4]) -> Result<(), QuadError> {
         let limits = self.limb_params.limits;
         for (i, q) in pose.iter().enumerate() {
             if !q.is_finite() || !limits.contains(*q) {
                 return Err(QuadError::PoseOutsideLimits { limb: i + 1, hip: q.hip, knee: q.knee });
             }
         }
+        Ok(())
+    }
+
+    fn start(&mut self, seed: u64, pose: [JointPair; 4], disturb: bool) -> Result<QuadState, QuadError> {
+        self.check_pose(&pose)?;
         self.rng = SimRng::seed_from_u64(seed);
         let start = self.p.tank.start;
         let (mut eta, mut nu) = ([start[0], start[1], start[2], 0.0, 0.0, 0.0], [0.0; 6]);
@@ -286,10 +312,15 @@ impl Quadruped {
                 }
             }
         }
-        let s = BodyState::from_eta(&eta, &nu);
+        self.begin(seed, pose, BodyState::from_eta(&eta, &nu))
+    }
+
+    fn begin(&mut self, seed: u64, pose: [JointPair; 4], s: BodyState) -> Result<QuadState, QuadError> {
         self.state = s;
-        for (limb, q) in self.limbs.iter_mut().zip(pose) {
-            let flow = limb_flow(limb.position(), &s.nu);
+        self.current.reset(seed);
+        let waters = hip_waters(&self.current, &s, &self.limbs);
+        for ((limb, q), water) in self.limbs.iter_mut().zip(pose).zip(waters) {
+            let flow = limb_flow(limb.position(), &s.nu, water);
             limb.reset(&self.limb_params, q, &flow);
         }
         self.setpoints = pose;
@@ -326,8 +357,15 @@ impl Quadruped {
         let mut efforts = [EffortSum::default(); 4];
         let mut contact = false;
         let mut at_surface = false;
+        let moving = self.current.enabled();
         for k in 1..=n {
             let f = k as f64 / n as f64;
+            if moving {
+                let change = self.current.step();
+                let dv = self.current.velocity_change(&self.state.position, &change);
+                self.body.follow_water(&mut self.state, dv);
+            }
+            let waters = hip_waters(&self.current, &self.state, &self.limbs);
             let mut loads = [LimbLoad::default(); 4];
             for (i, limb) in self.limbs.iter_mut().enumerate() {
                 let target = if ramp {
@@ -338,7 +376,7 @@ impl Quadruped {
                 } else {
                     to[i]
                 };
-                let flow = limb_flow(limb.position(), &self.state.nu);
+                let flow = limb_flow(limb.position(), &self.state.nu, waters[i]);
                 let mut at_hip = limb.step(&self.limb_params, target, &flow, self.dt, &mut efforts[i]);
                 at_hip.moment += limb.inertial_moment();
                 loads[i] = LimbLoad::new(limb.position(), at_hip);
@@ -352,7 +390,11 @@ impl Quadruped {
                     *t += std * self.gauss.sample(&mut self.rng);
                 }
             }
-            self.body.step(&mut self.state, &tau, self.dt);
+            if moving {
+                self.body.step_in(&mut self.state, &tau, self.dt, &self.current);
+            } else {
+                self.body.step(&mut self.state, &tau, self.dt);
+            }
             contact |= self.tank.constrain(&mut self.state);
             at_surface |= self.tank.at_surface(&self.state);
             for (acc, l) in sum.iter_mut().zip(&loads) {
@@ -390,13 +432,34 @@ impl Quadruped {
             commands: to,
             joints,
             efforts: std::array::from_fn(|i| efforts[i].finish(self.limbs[i].stall_torque())),
+            water: if moving { self.current.velocity(&self.state.position) } else { [0.0; 3] },
             wall_contact: contact,
             at_surface,
         })
+    }
+
+    /// The tank's current and its stream.
+    pub fn current(&self) -> &TankCurrent {
+        &self.current
     }
 
     fn fail(&mut self, what: &'static str) -> QuadError {
         self.running = false;
         QuadError::NonFinite { what, step: self.steps }
     }
+}
+
+/// The water's velocity at each limb's hip of a body in state `s`, in body coordinates; exactly
+/// zero in still water.
+#[inline]
+fn hip_waters(current: &TankCurrent, s: &BodyState, limbs: &[Limb; 4]) -> [Vec3; 4] {
+    if !current.enabled() {
+        return [[0.0; 3]; 4];
+    }
+    let r = s.rotation();
+    limbs.each_ref().map(|limb| {
+        let offset = rotate(&r, limb.position());
+        let at: Vec3 = [0, 1, 2].map(|i| s.position[i] + offset[i]);
+        rotate_back(&r, current.velocity(&at))
+    })
 }

@@ -297,3 +297,101 @@ fn posture_costs_of_hand_placed_bodies() {
     assert!(s.state.eta[4] < 0.0 && (s.pitch_excursion() - 0.3).abs() < 0.05, "{:?}", s.state.eta);
     assert_eq!(s.surface_contact(), 0.0, "0.5 m deep, pitched: top at −0.5 + 0.113 m");
 }
+
+fn with_current(current: super::TankCurrentParams) -> (TowingTankParams, Quadruped) {
+    quad(QuadrupedParams { current, ..QuadrupedParams::default() })
+}
+
+fn steady_current(mean: [f64; 3]) -> super::TankCurrentParams {
+    super::TankCurrentParams { enabled: true, mean, sigma: [0.0; 3], time_constant: 5.0, shear: 0.0, wall_layer: 0.0 }
+}
+
+/// The whole robot, limbs swimming, in a uniform steady current, released drifting with the
+/// water: every limb load and every motion relative to the water is the still-water run's, and
+/// the positions are shifted by V·t (Galilean invariance).
+#[test]
+fn swimming_in_a_uniform_current_is_swimming_in_still_water_carried_along() {
+    let g = thrust_gait();
+    let shift = 0.5 / g.freq_hz;
+    let v = [0.05, 0.02, 0.0];
+    let (limb, mut still) = quad(QuadrupedParams::default());
+    let (_, mut moving) = with_current(steady_current(v));
+    let at = |k: usize| setpoints(&limb, &g, &g, shift, k as f64 / 20.0);
+    let start = QuadState { eta: [0.5, 0.0, -0.5, 0.0, 0.0, 0.0], nu: [0.0; 6] };
+    still.reset_at(0, start, at(0)).unwrap();
+    moving.reset_at(0, QuadState { nu: [v[0], v[1], v[2], 0.0, 0.0, 0.0], ..start }, at(0)).unwrap();
+    for k in 1..=80 {
+        let (a, b) = (still.step(at(k)).unwrap(), moving.step(at(k)).unwrap());
+        let t = a.time;
+        for i in 0..3 {
+            assert!((b.state.eta[i] - v[i] * t - a.state.eta[i]).abs() < 1e-9, "x[{i}] at {t} s");
+            assert!((b.state.eta[3 + i] - a.state.eta[3 + i]).abs() < 1e-9, "angle {i} at {t} s");
+        }
+        assert_eq!(b.water, v);
+        for (x, y) in a.propulsor.to_array().iter().zip(b.propulsor.to_array()) {
+            assert!((x - y).abs() < 1e-9, "propulsor at {t} s: {:?} vs {:?}", a.propulsor, b.propulsor);
+        }
+        assert!(!a.wall_contact && !b.wall_contact);
+    }
+    // A robot released at rest over ground instead is pushed downstream by the water.
+    let (_, mut released) = with_current(steady_current(v));
+    released.reset_at(0, start, at(0)).unwrap();
+    still.reset_at(0, start, at(0)).unwrap();
+    let (mut a, mut b) = (start, start);
+    for k in 1..=80 {
+        a = still.step(at(k)).unwrap().state;
+        b = released.step(at(k)).unwrap().state;
+    }
+    assert!(b.eta[1] - a.eta[1] > 0.005, "no lateral drift: {} vs {}", b.eta[1], a.eta[1]);
+}
+
+/// A current switched on with zero speed, spread and shear leaves every value of a trial as in
+/// still water.
+#[test]
+fn a_current_of_zero_speed_changes_nothing() {
+    let (limb, mut still) = quad(QuadrupedParams::default());
+    let (_, mut zero) = with_current(super::TankCurrentParams { wall_layer: 0.11, ..steady_current([0.0; 3]) });
+    let (a, ta) = seeded_run(&mut still, &limb, 5);
+    let (b, tb) = seeded_run(&mut zero, &limb, 5);
+    assert_eq!(a, b);
+    assert_eq!(ta, tb);
+}
+
+/// The cross-tank shear is felt through the limbs' positions: a left-right symmetric robot
+/// turns in it, and the mirrored shear turns it the mirrored way.
+#[test]
+fn a_sheared_current_turns_the_robot_and_its_mirror_the_other_way() {
+    let g = thrust_gait();
+    let sheared = |shear: f64| super::TankCurrentParams {
+        enabled: true,
+        mean: [0.05, 0.0, 0.0],
+        sigma: [0.01, 0.0, 0.004],
+        time_constant: 2.0,
+        shear,
+        wall_layer: 0.11,
+    };
+    let (limb, mut plus) = with_current(sheared(0.1));
+    let (_, mut minus) = with_current(sheared(-0.1));
+    let a = run(&mut plus, &limb, &g, &g, 0.0, 120);
+    let b = run(&mut minus, &limb, &g, &g, 0.0, 120);
+    let last = a.last().unwrap().state.eta;
+    assert!(last[5].abs() > 1e-3, "the shear should turn the body: {last:?}");
+    for (s, m) in a.iter().zip(&b) {
+        let (e, f) = (s.state.eta, m.state.eta);
+        for (i, sign) in [1.0, -1.0, 1.0, -1.0, 1.0, -1.0].iter().enumerate() {
+            assert!((e[i] - sign * f[i]).abs() < 1e-9, "t = {}: η[{i}] {} vs mirrored {}", s.time, e[i], f[i]);
+        }
+    }
+    // Without the shear the symmetric robot does not turn.
+    let (_, mut none) = with_current(sheared(0.0));
+    let c = run(&mut none, &limb, &g, &g, 0.0, 120);
+    assert!(c.last().unwrap().state.eta[5].abs() < 1e-9);
+}
+
+#[test]
+fn the_towing_tanks_flow_terms_are_refused_with_a_pointer_to_the_tanks_current() {
+    let mut limb = TowingTankParams::default();
+    limb.flow.current.enabled = true;
+    let err = Quadruped::new(&limb, QuadrupedParams::default()).unwrap_err().to_string();
+    assert!(err.contains("[current]"), "{err}");
+}
