@@ -687,7 +687,10 @@ impl RigidBody {
         let nu_r = [nu[0] - vc[0], nu[1] - vc[1], nu[2] - vc[2], nu[3], nu[4], nu[5]];
         let over_ground = rotate(&r, [nu[0], nu[1], nu[2]]);
         let g = current.gradient(position);
-        let a = rotate_back(&r, [0, 1, 2].map(|i| g[i][0] * over_ground[0] + g[i][1] * over_ground[1] + g[i][2] * over_ground[2]));
+        let a = rotate_back(
+            &r,
+            [0, 1, 2].map(|i| g[i][0] * over_ground[0] + g[i][1] * over_ground[1] + g[i][2] * over_ground[2]),
+        );
         let mut rhs = self.rhs(position, q, &nu_r, tau);
         let m = self.m_rb[0][0];
         let lag = cross(self.r_g, a);
@@ -1118,7 +1121,14 @@ mod tests {
         let (v, dt) = ([0.06, -0.025, 0.0], 1e-3);
         let current = current_in(
             &p,
-            TankCurrentParams { enabled: true, mean: v, sigma: [0.0; 3], time_constant: 5.0, shear: 0.0, wall_layer: 0.0 },
+            TankCurrentParams {
+                enabled: true,
+                mean: v,
+                sigma: [0.0; 3],
+                time_constant: 5.0,
+                shear: 0.0,
+                wall_layer: 0.0,
+            },
             dt,
         );
         let tau = [0.3, 0.05, -0.1, 0.01, -0.02, 0.015];

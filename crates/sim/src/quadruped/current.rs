@@ -90,7 +90,10 @@ impl TankCurrentParams {
         }
         let max = (0.5 * tank.width).min(tank.depth);
         if !(self.wall_layer.is_finite() && (0.0..=max).contains(&self.wall_layer)) {
-            return bad("wall_layer", format!("must lie in [0, {max}] m (half the width, at most the depth), got {}", self.wall_layer));
+            return bad(
+                "wall_layer",
+                format!("must lie in [0, {max}] m (half the width, at most the depth), got {}", self.wall_layer),
+            );
         }
         Ok(())
     }
@@ -252,7 +255,11 @@ mod tests {
                 let (va, vb) = (c.velocity(&a), c.velocity(&b));
                 for i in 0..3 {
                     let fd = (va[i] - vb[i]) / (2.0 * h);
-                    assert!((g[i][j] - fd).abs() < 1e-6 * (1.0 + fd.abs()), "G[{i}][{j}] at {p:?}: {} vs {fd}", g[i][j]);
+                    assert!(
+                        (g[i][j] - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "G[{i}][{j}] at {p:?}: {} vs {fd}",
+                        g[i][j]
+                    );
                 }
             }
         }

@@ -323,8 +323,8 @@ fn swimming_in_a_uniform_current_is_swimming_in_still_water_carried_along() {
     for k in 1..=80 {
         let (a, b) = (still.step(at(k)).unwrap(), moving.step(at(k)).unwrap());
         let t = a.time;
-        for i in 0..3 {
-            assert!((b.state.eta[i] - v[i] * t - a.state.eta[i]).abs() < 1e-9, "x[{i}] at {t} s");
+        for (i, vi) in v.iter().enumerate() {
+            assert!((b.state.eta[i] - vi * t - a.state.eta[i]).abs() < 1e-9, "x[{i}] at {t} s");
             assert!((b.state.eta[3 + i] - a.state.eta[3 + i]).abs() < 1e-9, "angle {i} at {t} s");
         }
         assert_eq!(b.water, v);
