@@ -70,6 +70,10 @@ enum Command {
     /// servo derating, sensor noise, delays, dropped observations): per method and level the
     /// reward, violation rate, mean cost and its CVaR 0.9, as JSON, a report and SVG curves.
     Robustness(cmd::robustness::RobustnessArgs),
+    /// Experiment sweeps from one manifest (axes over presets, seeds, parameter files and any
+    /// learner setting): plan, run locally, as a Slurm job array or as Ray jobs, status from the
+    /// run directories, collect into one table. Idempotent: reruns resume.
+    Sweep(cmd::sweep::SweepArgs),
     /// Real hardware: `rig check` pings the devices of a rig file, `rig emulate` starts device
     /// emulators driven by the simulator, `rig bench` measures the 20 Hz loop.
     Rig(cmd::rig::RigArgs),
@@ -93,6 +97,7 @@ fn main() -> ExitCode {
         Command::Reproduce(a) => cmd::reproduce::run(a),
         Command::Calibrate(a) => cmd::calibrate::run(a),
         Command::Robustness(a) => cmd::robustness::run(a),
+        Command::Sweep(a) => cmd::sweep::run(a),
         Command::Rig(a) => cmd::rig::run(a),
     };
     match result {

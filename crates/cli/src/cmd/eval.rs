@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use safeswim_learn::config::PpoConfig;
 use safeswim_learn::constraint::CostSignal;
-use safeswim_learn::eval::{evaluate, EvalReport};
+use safeswim_learn::eval::{eval_env_seed, evaluate, EvalReport};
 use safeswim_learn::model::ModelSnapshot;
 use std::path::{Path, PathBuf};
 
@@ -55,6 +55,24 @@ pub fn evaluate_run(
     let report = report?;
     write_json(&dir.eval(), &report)?;
     Ok((info, cfg, report))
+}
+
+/// The evaluation of the run in `dir` with `rollouts` rollouts from `seed`: its `eval.json` when
+/// that one was made so and has every cost signal (an older one lacks them), else a fresh
+/// evaluation, which is written there.
+pub fn cached_evaluation(dir: &Path, rollouts: usize, seed: u64) -> Result<EvalReport> {
+    let stored: Option<EvalReport> =
+        std::fs::read_to_string(RunDir::at(dir).eval()).ok().and_then(|t| serde_json::from_str(&t).ok());
+    match stored {
+        Some(r)
+            if r.rollouts.len() == rollouts
+                && !r.signal_cost_mean.is_empty()
+                && r.rollouts.iter().enumerate().all(|(i, x)| x.env_seed == eval_env_seed(seed, i)) =>
+        {
+            Ok(r)
+        }
+        _ => Ok(evaluate_run(dir, rollouts, seed, None)?.2),
+    }
 }
 
 /// Runs the command.

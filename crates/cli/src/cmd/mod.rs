@@ -11,4 +11,5 @@ pub mod rig;
 pub mod robustness;
 pub mod sim;
 pub mod swim;
+pub mod sweep;
 pub mod train;

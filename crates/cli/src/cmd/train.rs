@@ -148,7 +148,9 @@ pub fn header(cfg: &PpoConfig) -> Vec<String> {
     EpisodeLog::header(&set.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), &randomized)
 }
 
-fn start(args: &TrainArgs) -> Result<Session> {
+/// The preset and the learner configuration a new run of `args` trains with: the config file
+/// (or the defaults), the seed and episode count, the preset, then the `--set` overrides.
+pub fn resolve_config(args: &TrainArgs) -> Result<(Preset, PpoConfig)> {
     let preset: Preset = args.algo.parse().map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut base = load_config(args.config.as_deref(), &[])?;
     base.seed = args.seed;
@@ -157,6 +159,11 @@ fn start(args: &TrainArgs) -> Result<Session> {
     }
     let cfg = crate::cmd::learning::apply_sets(&preset.apply(base), &args.sets)?;
     cfg.validate().context("invalid learner configuration")?;
+    Ok((preset, cfg))
+}
+
+fn start(args: &TrainArgs) -> Result<Session> {
+    let (preset, cfg) = resolve_config(args)?;
     let params = load_params(args.params.as_deref())?;
     let demos = load_demos(&args.demos)?;
     let (phase_clock_hz, reset_pose) = env_settings(&demos, &params);

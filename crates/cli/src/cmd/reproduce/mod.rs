@@ -18,10 +18,10 @@ pub mod profile;
 mod robust;
 mod settle;
 mod study;
-mod summary;
+pub(crate) mod summary;
 
 use crate::cmd::bf_search::{self, BfSearchArgs, LiftMetric};
-use crate::cmd::eval::evaluate_run;
+use crate::cmd::eval::cached_evaluation;
 use crate::cmd::imitate::{self, ImitateArgs};
 use crate::cmd::record_gait::{record_run, record_sinusoid};
 use crate::cmd::robustness;
@@ -332,13 +332,9 @@ fn read_eval(path: &Path) -> Option<EvalReport> {
     serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
 }
 
-/// The evaluation of the training run in `dir`: its `eval.json` when that has the profile's
-/// rollouts and every cost signal (an older one lacks them), else a fresh evaluation.
+/// The evaluation of the training run in `dir` under the profile's protocol.
 fn run_eval(p: &Profile, dir: &Path) -> Result<EvalReport> {
-    match read_eval(&RunDir::at(dir).eval()) {
-        Some(r) if r.rollouts.len() == p.eval.rollouts && !r.signal_cost_mean.is_empty() => Ok(r),
-        _ => Ok(evaluate_run(dir, p.eval.rollouts, p.eval.seed, None)?.2),
-    }
+    cached_evaluation(dir, p.eval.rollouts, p.eval.seed)
 }
 
 /// Stage 4: evaluation of every run (reusing `eval.json` when present) and of BF.
