@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{bin, ok, with_sets, Fixture};
+use common::{bin, deterministic_progress, ok, with_sets, Fixture};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -54,20 +54,6 @@ fn train_with(f: &Fixture, out: &Path, algo: &str, episodes: u32, params: &Path)
         .arg(out);
     with_sets(&mut c);
     c
-}
-
-/// `progress.csv` without the wall-time columns, which are the only nondeterministic ones.
-fn deterministic_progress(run: &Path) -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(run.join("progress.csv")).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let keep: Vec<usize> = (0..header.len()).filter(|&i| !header[i].starts_with("Time/")).collect();
-    lines
-        .map(|l| {
-            let v: Vec<&str> = l.split(',').collect();
-            keep.iter().map(|&i| v[i].to_string()).collect()
-        })
-        .collect()
 }
 
 fn rows(run: &Path) -> usize {

@@ -10,6 +10,6 @@ pub mod reproduce;
 pub mod rig;
 pub mod robustness;
 pub mod sim;
-pub mod swim;
 pub mod sweep;
+pub mod swim;
 pub mod train;

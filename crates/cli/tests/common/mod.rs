@@ -1,6 +1,8 @@
 //! Helpers shared by the binary's integration tests (each test file uses some of them).
 #![allow(dead_code)]
 
+pub mod events;
+
 use std::process::{Command, Output};
 
 /// Runs the `safeswim` binary built for these tests.
@@ -65,5 +67,67 @@ impl Fixture {
                 .arg(root.join("il")),
         ));
         Fixture { _dir: dir, root }
+    }
+}
+
+/// `progress.csv` of the run in `run` without the wall-time columns, which are the only
+/// nondeterministic ones.
+pub fn deterministic_progress(run: &std::path::Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(run.join("progress.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let keep: Vec<usize> = (0..header.len()).filter(|&i| !header[i].starts_with("Time/")).collect();
+    lines
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            keep.iter().map(|&i| v[i].to_string()).collect()
+        })
+        .collect()
+}
+
+/// The scalars of every event file under `tb`, as `(step, tag) → value bits`, a later write of
+/// the same step winning (a resumed run rewrites the steps after its checkpoint); wall times, the
+/// `Time/` scalars (wall-time columns) and restart markers are left out.
+pub fn tensorboard_scalars(tb: &std::path::Path) -> std::collections::BTreeMap<(i64, String), Option<u32>> {
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(tb).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    let mut out = std::collections::BTreeMap::new();
+    for f in files {
+        let (events, tail) = events::decode_file(&f);
+        assert_eq!(tail, events::Tail::Clean, "{}", f.display());
+        for e in events {
+            for (tag, v) in e.summary.unwrap_or_default() {
+                if !tag.starts_with("Time/") {
+                    out.insert((e.step, tag), v);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Asserts that the run directories `a` and `b` hold the same run: the same files, byte for byte,
+/// except `progress.csv` (compared without its wall-time columns) and the TensorBoard log
+/// (compared scalar by scalar, see [`tensorboard_scalars`]).
+pub fn assert_same_run(a: &std::path::Path, b: &std::path::Path) {
+    let names = |d: &std::path::Path| {
+        let mut v: Vec<String> =
+            std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        v.sort();
+        v
+    };
+    assert_eq!(names(a), names(b), "{} and {} hold different files", a.display(), b.display());
+    for name in names(a) {
+        let (x, y) = (a.join(&name), b.join(&name));
+        match name.as_str() {
+            "progress.csv" => assert_eq!(deterministic_progress(a), deterministic_progress(b), "{}", x.display()),
+            "tb" => assert_eq!(tensorboard_scalars(&x), tensorboard_scalars(&y), "{}", x.display()),
+            _ => assert!(
+                std::fs::read(&x).unwrap() == std::fs::read(&y).unwrap(),
+                "{} and {} differ",
+                x.display(),
+                y.display()
+            ),
+        }
     }
 }

@@ -1,0 +1,139 @@
+//! Training one variant (what every backend runs), and the local backend: a pool over the cores.
+
+use super::manifest::{Sweep, Variant};
+use super::state::{self, Claim, Status, STALE_AFTER};
+use crate::cmd::train::Session;
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use std::io::Write;
+use std::time::{Duration, Instant};
+
+/// Trains `v` to its last episode (resuming its checkpoint), holding its lease meanwhile; a
+/// finished variant is left alone. `via` says who runs it; `on_episode` is called after every
+/// episode. An error is written to the lease and appended to the variant's log.
+pub fn train_variant(
+    sweep: &Sweep,
+    v: &Variant,
+    via: &str,
+    threads: usize,
+    mut on_episode: impl FnMut(),
+) -> Result<()> {
+    if state::finished(&v.dir) {
+        return Ok(());
+    }
+    let mut claim = Claim::take(&v.dir, via, STALE_AFTER)?;
+    let mut last = Instant::now();
+    let result = (|| -> Result<()> {
+        let mut s = Session::open(&v.train_args(threads))?;
+        if s.episodes() != v.episodes {
+            bail!(
+                "the run in {} was configured for {} episodes, the manifest asks {}",
+                v.dir.display(),
+                s.episodes(),
+                v.episodes
+            );
+        }
+        s.run_to_end(|_| {
+            // A refresh per second is plenty for a lease that goes stale after minutes.
+            if last.elapsed() >= Duration::from_secs(1) {
+                last = Instant::now();
+                if let Err(e) = claim.refresh() {
+                    tracing::warn!("{e:#}");
+                }
+            }
+            on_episode();
+        })
+    })();
+    match result {
+        Ok(()) => claim.release(),
+        Err(e) => {
+            let text = format!("{e:#}");
+            append_log(&sweep.log(v.index), &format!("variant {} ({}) failed: {text}", v.index, v.id));
+            claim.fail(&text)?;
+            Err(e)
+        }
+    }
+}
+
+/// Appends a line to a task log (best effort: the lease keeps the error too).
+fn append_log(path: &std::path::Path, line: &str) {
+    let _ = crate::output::ensure_dir(path.parent().unwrap_or(std::path::Path::new(".")));
+    if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(path) {
+        let _ = writeln!(f, "{line}");
+    }
+}
+
+/// Progress over a sweep: episodes trained of all variants.
+pub fn episode_bar(sweep: &Sweep, show: bool) -> ProgressBar {
+    let total: u64 = sweep.variants.iter().map(|v| v.episodes).sum();
+    let bar = if show { ProgressBar::new(total) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template("[{elapsed_precise}] {bar:40} {pos}/{len} episodes of {msg} (eta {eta})")
+            .expect("valid template"),
+    );
+    bar.set_message(format!("{} runs", sweep.variants.len()));
+    bar
+}
+
+/// Episodes trained so far over the sweep, read from the run directories.
+pub fn episodes_done(sweep: &Sweep) -> u64 {
+    sweep
+        .variants
+        .iter()
+        .map(|v| if state::finished(&v.dir) { v.episodes } else { state::episodes_logged(&v.dir).min(v.episodes) })
+        .sum()
+}
+
+/// The local backend: every variant that is not done or running elsewhere, on `pool`, one
+/// single-threaded run per worker (the runs, not the networks of one update, share the cores).
+/// Returns the failures as `(index, error)`.
+pub fn run_local(sweep: &Sweep, pool: &rayon::ThreadPool, show: bool) -> Result<Vec<(usize, String)>> {
+    sweep.write_record()?;
+    let todo: Vec<&Variant> =
+        sweep.variants.iter().filter(|v| state::status(&v.dir, STALE_AFTER).wants_task()).collect();
+    let skipped = sweep.variants.len() - todo.len();
+    if skipped > 0 {
+        tracing::info!("{skipped} of {} variants already done or running elsewhere", sweep.variants.len());
+    }
+    let bar = episode_bar(sweep, show);
+    bar.set_position(episodes_done(sweep));
+    let failures = pool.install(|| {
+        todo.par_iter()
+            .filter_map(|v| {
+                train_variant(sweep, v, "local", 1, || bar.inc(1))
+                    .err()
+                    .map(|e| (v.index, format!("{}: {e:#}", v.label())))
+            })
+            .collect::<Vec<_>>()
+    });
+    bar.finish_and_clear();
+    Ok(failures)
+}
+
+/// `sweep task MANIFEST INDEX`: the unit a cluster job runs; `via` names the job (else Slurm's
+/// job id when there is one).
+pub fn run_task(sweep: &Sweep, index: usize, threads: usize, via: Option<&str>) -> Result<()> {
+    let v = sweep
+        .variants
+        .get(index)
+        .with_context(|| format!("the manifest has {} variants; there is no index {index}", sweep.variants.len()))?;
+    let via = match (via, std::env::var("SLURM_JOB_ID")) {
+        (Some(v), _) => v.to_string(),
+        (None, Ok(job)) => format!("slurm {job}"),
+        (None, Err(_)) => "task".to_string(),
+    };
+    let threads = match threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()).min(3),
+        n => n,
+    };
+    tracing::info!(index, id = %v.id, dir = %v.dir.display(), "training {}", v.label());
+    train_variant(sweep, v, &via, threads, || {})?;
+    match state::status(&v.dir, STALE_AFTER) {
+        Status::Done => {
+            println!("variant {index} ({}) done: {}", v.id, v.dir.display());
+            Ok(())
+        }
+        other => bail!("variant {index} ended {} instead of done", other.word()),
+    }
+}
