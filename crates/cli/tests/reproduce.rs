@@ -131,6 +131,15 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
     let html = read(&out.join("report.html"));
     assert!(html.starts_with("<!DOCTYPE html>"));
     assert_eq!(html.matches("<svg").count(), 8, "eight inline figures");
+    // The training stage ran as a sweep: its manifest is one `sweep` reads, with every run done.
+    let manifest = out.join("train/sweep/manifest.toml");
+    let status = safeswim(&["sweep", "status", manifest.to_str().unwrap()]);
+    let n = 2 * (PRESETS.len() + 2);
+    assert!(
+        text(&status).contains(&format!("{n} done, 0 running, 0 failed, 0 interrupted, 0 pending")),
+        "{}",
+        text(&status)
+    );
 
     // A second invocation finds everything done: checkpoints untouched, same Table I.
     let ckpt = out.join("train/acppo-pid-s0/checkpoint.ckpt");

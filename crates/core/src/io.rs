@@ -26,9 +26,45 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     result
 }
 
+/// Removes the temporary files [`write_atomic`] leaves in `dir` when its process is killed
+/// between creating one and renaming it (`.<name>.<pid>.tmp`); returns how many. Call it only
+/// for a directory no other process is writing, e.g. a run being resumed.
+pub fn remove_stale_temporaries(dir: &Path) -> io::Result<usize> {
+    let mut n = 0;
+    for entry in fs::read_dir(dir)? {
+        let entry = entry?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let leftover = name
+            .strip_prefix('.')
+            .and_then(|rest| rest.strip_suffix(".tmp"))
+            .and_then(|rest| rest.rsplit_once('.'))
+            .is_some_and(|(file, pid)| !file.is_empty() && !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()));
+        if leftover && entry.file_type()?.is_file() {
+            fs::remove_file(entry.path())?;
+            n += 1;
+        }
+    }
+    Ok(n)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stale_temporaries_are_removed_and_nothing_else() {
+        let dir = tempfile::tempdir().unwrap();
+        for name in
+            [".progress.csv.4242.tmp", ".checkpoint.ckpt.7.tmp", "progress.csv", ".hidden", "x.1.tmp", ".a.b.tmp"]
+        {
+            fs::write(dir.path().join(name), b"x").unwrap();
+        }
+        assert_eq!(remove_stale_temporaries(dir.path()).unwrap(), 2);
+        let mut left: Vec<String> =
+            fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        left.sort();
+        assert_eq!(left, [".a.b.tmp", ".hidden", "progress.csv", "x.1.tmp"]);
+    }
 
     #[test]
     fn replaces_contents_and_leaves_no_temporary() {

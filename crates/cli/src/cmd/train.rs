@@ -205,6 +205,12 @@ fn start(args: &TrainArgs) -> Result<Session> {
 
 fn resume(root: &std::path::Path, rig_file: Option<&std::path::Path>) -> Result<Session> {
     let dir = RunDir::at(root);
+    // A run killed mid-write leaves the temporary of its last atomic write behind.
+    let stale = safeswim_core::io::remove_stale_temporaries(dir.root())
+        .with_context(|| format!("tidying {}", dir.root().display()))?;
+    if stale > 0 {
+        tracing::debug!(stale, "removed the temporaries of an interrupted write");
+    }
     let info = dir.read_info()?;
     let cfg = dir.read_config()?;
     let params = dir.read_params()?;

@@ -25,15 +25,14 @@ use crate::cmd::eval::cached_evaluation;
 use crate::cmd::imitate::{self, ImitateArgs};
 use crate::cmd::record_gait::{record_run, record_sinusoid};
 use crate::cmd::robustness;
+use crate::cmd::sweep::manifest::Sweep;
 use crate::cmd::swim::{swim_trials, write_outputs, SwimReport};
-use crate::cmd::train::{header, Session, TrainArgs};
+use crate::cmd::train::header;
 use crate::output::{ensure_dir, write_json};
 use crate::run_dir::RunDir;
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use profile::Profile;
-use rayon::prelude::*;
 use safeswim_core::gait::{SinusoidalGait, GAIT_PARAMETERS};
 use safeswim_core::io::write_atomic;
 use safeswim_core::primitive::{Coordination, GaitPrimitive};
@@ -119,20 +118,24 @@ impl Layout {
     fn il_model(&self) -> PathBuf {
         self.il().join("model.ckpt")
     }
+    /// Where the training runs go.
+    fn train(&self) -> PathBuf {
+        self.root.join("train")
+    }
     fn run(&self, preset: Preset, seed: u64) -> PathBuf {
-        self.root.join("train").join(format!("{}-s{seed}", preset.name()))
+        self.train().join(run_name(preset.name(), seed))
     }
     /// A run of the two-constraint study (ACPPO-PID with the second constraint `name`).
     fn study_run(&self, name: &str, seed: u64) -> PathBuf {
-        self.root.join("train").join(format!("{}+{name}-s{seed}", Preset::AcppoPid.name()))
+        self.train().join(run_name(&study_method(name), seed))
     }
     /// A run of the randomised variant (ACPPO-PID with domain randomisation).
     fn randomized_run(&self, seed: u64) -> PathBuf {
-        self.root.join("train").join(format!("{}+dr-s{seed}", Preset::AcppoPid.name()))
+        self.train().join(run_name(&randomized_method(), seed))
     }
     /// The learner config of the randomised variant's runs.
     fn randomized_config(&self) -> PathBuf {
-        self.root.join("train").join(format!("{}+dr.toml", Preset::AcppoPid.name()))
+        self.train().join(format!("{}.toml", randomized_method()))
     }
     /// The robustness sweep's results.
     fn robustness(&self) -> PathBuf {
@@ -140,7 +143,7 @@ impl Layout {
     }
     /// The learner config of the study's runs.
     fn study_config(&self, name: &str) -> PathBuf {
-        self.root.join("train").join(format!("{}+{name}.toml", Preset::AcppoPid.name()))
+        self.train().join(format!("{}.toml", study_method(name)))
     }
     fn gait(&self, method: &str, k: usize) -> PathBuf {
         self.root.join("gaits").join(format!("{method}-g{k}.json"))
@@ -154,6 +157,22 @@ impl Layout {
     fn timings(&self) -> PathBuf {
         self.root.join("timings.json")
     }
+}
+
+/// A training run's directory name, `{method}-s{seed}` (with `"{seed}"` for the seed, the
+/// training sweep's template).
+fn run_name(method: &str, seed: impl std::fmt::Display) -> String {
+    format!("{method}-s{seed}")
+}
+
+/// The study's method name: ACPPO-PID with the second constraint `name`.
+fn study_method(name: &str) -> String {
+    format!("{}+{name}", Preset::AcppoPid.name())
+}
+
+/// The randomised variant's method name.
+fn randomized_method() -> String {
+    format!("{}+dr", Preset::AcppoPid.name())
 }
 
 fn stage(n: usize, name: &str) {
@@ -189,43 +208,10 @@ fn stage_il(p: &Profile, l: &Layout) -> Result<()> {
     imitate::run(&ImitateArgs { demos: l.demos(), config: None, sets: p.train.sets.clone(), out: l.il() })
 }
 
-/// Which grid a training run belongs to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Variant {
-    /// The methods of the paper: a preset on the default learner config.
-    Grid,
-    /// The two-constraint study's run (ACPPO-PID with the profile's second constraint).
-    Study,
-    /// The robustness stage's run (ACPPO-PID with domain randomisation).
-    Randomized,
-}
-
-/// One training run of a reproduction: a preset, a seed and its variant.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Job {
-    preset: Preset,
-    seed: u64,
-    variant: Variant,
-}
-
-impl Job {
-    fn dir(&self, p: &Profile, l: &Layout) -> PathBuf {
-        match (&p.second_constraint, self.variant) {
-            (Some(c), Variant::Study) => l.study_run(&c.name, self.seed),
-            (_, Variant::Randomized) => l.randomized_run(self.seed),
-            _ => l.run(self.preset, self.seed),
-        }
-    }
-
-    fn label(&self, p: &Profile, l: &Layout) -> String {
-        self.dir(p, l).file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
-    }
-}
-
 /// Writes the variants' learner configs: the defaults with the second constraint (study) and
 /// with the randomisation table (robustness).
 fn write_variant_configs(p: &Profile, l: &Layout) -> Result<()> {
-    ensure_dir(&l.root.join("train"))?;
+    ensure_dir(&l.train())?;
     if let Some(c) = &p.second_constraint {
         let cfg = safeswim_learn::PpoConfig { constraints: vec![c.clone()], ..Default::default() };
         write_atomic(&l.study_config(&c.name), cfg.to_toml()?.as_bytes())
@@ -239,91 +225,63 @@ fn write_variant_configs(p: &Profile, l: &Layout) -> Result<()> {
     Ok(())
 }
 
-fn train_args(p: &Profile, l: &Layout, job: Job) -> TrainArgs {
-    let Job { preset, seed, .. } = job;
-    let dir = job.dir(p, l);
-    let resume = RunDir::at(&dir).checkpoint().exists().then(|| dir.clone());
-    let config = match (&p.second_constraint, job.variant) {
-        (Some(c), Variant::Study) => Some(l.study_config(&c.name)),
-        (_, Variant::Randomized) => Some(l.randomized_config()),
-        _ => None,
+/// The training stage as a sweep manifest: the grid of presets × seeds, and ACPPO-PID on the
+/// same seeds with the study's and the randomised variant's configs, in `train/`.
+fn training_sweep(p: &Profile, l: &Layout) -> Result<Sweep> {
+    use crate::cmd::sweep::manifest::{Base, Group, ManifestFile};
+    let root = std::path::absolute(&l.root).context("resolving the output directory")?;
+    let at = |path: PathBuf| root.join(path.strip_prefix(&l.root).unwrap_or(&path));
+    let list = |values: Vec<toml::Value>| toml::Value::Array(values);
+    let seeds = list(p.train.seeds.iter().map(|&s| toml::Value::Integer(s as i64)).collect());
+    let presets = list(p.presets()?.iter().map(|pr| toml::Value::String(pr.name().into())).collect());
+    let mut groups = vec![Group {
+        name: "grid".into(),
+        dir: Some(run_name("{preset}", "{seed}")),
+        axes: [("preset".to_string(), presets), ("seed".to_string(), seeds.clone())].into(),
+        ..Group::default()
+    }];
+    let mut variant = |name: String, config: PathBuf| {
+        groups.push(Group {
+            dir: Some(run_name(&name, "{seed}")),
+            name,
+            preset: Some(Preset::AcppoPid.name().into()),
+            config: Some(at(config)),
+            axes: [("seed".to_string(), seeds.clone())].into(),
+            ..Group::default()
+        })
     };
-    TrainArgs {
-        algo: preset.name().to_string(),
-        seed,
-        episodes: Some(p.train.episodes),
-        config,
-        sets: p.train.sets.clone(),
-        params: Some(l.params()),
-        demos: l.demos(),
-        il: l.il_model(),
-        out: Some(dir),
-        resume,
-        no_progress: true,
-        rig: None,
-        // One run per core: the runs, not the networks of one update, share the cores.
-        threads: 1,
-    }
-}
-
-/// Stage 3: every preset × seed (and the two-constraint study's seeds), in parallel; finished
-/// runs are skipped, unfinished resumed.
-fn stage_train(p: &Profile, l: &Layout, pool: &rayon::ThreadPool, show: bool) -> Result<()> {
-    let presets = p.presets()?;
-    write_variant_configs(p, l)?;
-    let mut jobs: Vec<Job> = presets
-        .iter()
-        .flat_map(|&preset| p.train.seeds.iter().map(move |&seed| Job { preset, seed, variant: Variant::Grid }))
-        .collect();
-    let variant = |variant| p.train.seeds.iter().map(move |&seed| Job { preset: Preset::AcppoPid, seed, variant });
-    if p.second_constraint.is_some() {
-        jobs.extend(variant(Variant::Study));
+    if let Some(c) = &p.second_constraint {
+        variant(study_method(&c.name), l.study_config(&c.name));
     }
     if p.robustness.is_some() {
-        jobs.extend(variant(Variant::Randomized));
+        variant(randomized_method(), l.randomized_config());
     }
-    let total = jobs.len() as u64 * p.train.episodes;
-    let bar = if show { ProgressBar::new(total) } else { ProgressBar::hidden() };
-    bar.set_style(
-        ProgressStyle::with_template("[{elapsed_precise}] {bar:40} {pos}/{len} episodes of {msg} (eta {eta})")
-            .expect("valid template"),
-    );
-    bar.set_message(format!("{} runs", jobs.len()));
-    // `learning_curve.svg` is written after a run's last checkpoint: a finished run is left
-    // closed (reopening it would append a restart marker to its TensorBoard log).
-    let finished = |job: &Job| {
-        let dir = RunDir::at(&job.dir(p, l));
-        dir.curve().exists() && dir.checkpoint().exists()
+    let file = ManifestFile {
+        name: Some("reproduce-training".into()),
+        out: Some(at(l.train())),
+        base: Base {
+            episodes: Some(p.train.episodes),
+            params: Some(at(l.params())),
+            sets: p.train.sets.clone(),
+            demos: Some(at(l.demos())),
+            il: Some(at(l.il_model())),
+            ..Base::default()
+        },
+        group: groups,
+        ..ManifestFile::default()
     };
-    let done = jobs.iter().filter(|j| finished(j)).count();
-    if done > 0 {
-        tracing::info!("{done} of {} training runs already done", jobs.len());
-    }
-    bar.inc(done as u64 * p.train.episodes);
-    let jobs: Vec<Job> = jobs.into_iter().filter(|j| !finished(j)).collect();
-    let errors: Vec<String> = pool.install(|| {
-        jobs.par_iter()
-            .filter_map(|&job| {
-                let args = train_args(p, l, job);
-                let result = (|| -> Result<()> {
-                    let mut s = Session::open(&args)?;
-                    if s.episodes() != p.train.episodes {
-                        bail!(
-                            "run was configured for {} episodes, the profile asks {}",
-                            s.episodes(),
-                            p.train.episodes
-                        );
-                    }
-                    bar.inc(s.episode());
-                    s.run_to_end(|_| bar.inc(1))
-                })();
-                result.err().map(|e| format!("{}: {e:#}", job.label(p, l)))
-            })
-            .collect()
-    });
-    bar.finish_and_clear();
-    if !errors.is_empty() {
-        bail!("{} training run(s) failed:\n  {}", errors.len(), errors.join("\n  "));
+    Sweep::resolve(file, &at(l.train()).join(crate::cmd::sweep::manifest::SWEEP_DIR).join("manifest.toml"))
+}
+
+/// Stage 3: the training sweep on the local backend: finished runs are skipped, unfinished
+/// resumed. The manifest and its variant list are kept in `train/sweep/`.
+fn stage_train(p: &Profile, l: &Layout, pool: &rayon::ThreadPool, show: bool) -> Result<()> {
+    write_variant_configs(p, l)?;
+    let sweep = training_sweep(p, l)?;
+    let failures = crate::cmd::sweep::task::run_local(&sweep, pool, show)?;
+    if !failures.is_empty() {
+        let lines: Vec<String> = failures.into_iter().map(|(_, e)| e).collect();
+        bail!("{} training run(s) failed:\n  {}", lines.len(), lines.join("\n  "));
     }
     Ok(())
 }

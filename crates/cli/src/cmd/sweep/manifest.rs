@@ -555,3 +555,100 @@ fn check_unique(variants: &[Variant]) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A folder with stand-in inputs: ids hash file contents, which need not be valid here.
+    fn folder() -> tempfile::TempDir {
+        let d = tempfile::tempdir().unwrap();
+        std::fs::write(d.path().join("demos.json"), "demonstrations").unwrap();
+        std::fs::write(d.path().join("il.ckpt"), "imitation model").unwrap();
+        let tank = safeswim_sim::params::DEFAULT_TOML;
+        std::fs::write(d.path().join("a.toml"), tank).unwrap();
+        std::fs::write(d.path().join("a-copy.toml"), tank).unwrap();
+        std::fs::write(d.path().join("b.toml"), tank.replace("episode_steps = 360", "episode_steps = 200")).unwrap();
+        d
+    }
+
+    fn sweep(dir: &Path, text: &str) -> Result<Sweep> {
+        let path = dir.join("m.toml");
+        std::fs::write(&path, text).unwrap();
+        Sweep::load(&path)
+    }
+
+    const BASE: &str = "[base]\nepisodes = 5\ndemos = \"demos.json\"\nil = \"il.ckpt\"\n";
+
+    fn ids(s: &Sweep) -> Vec<String> {
+        s.variants.iter().map(|v| v.id.clone()).collect()
+    }
+
+    #[test]
+    fn the_product_runs_seeds_fastest_and_ids_ignore_layout_and_axis_order() {
+        let d = folder();
+        let a =
+            sweep(d.path(), &format!("{BASE}[axes]\npreset = [\"ppo\", \"cppo-pid\"]\nseed = [3, 4, 5]\n")).unwrap();
+        assert_eq!(a.variants.len(), 6);
+        let order: Vec<(String, u64)> = a.variants.iter().map(|v| (v.preset.clone(), v.seed)).collect();
+        assert_eq!(order[..3], [("ppo".into(), 3), ("ppo".into(), 4), ("ppo".into(), 5)]);
+        assert_eq!(order[3], ("cppo-pid".into(), 3));
+        // The same sweep written differently: axes swapped, comments, spacing, inline base.
+        let b = sweep(
+            d.path(),
+            "# the same grid\nbase = { episodes = 5, demos = \"demos.json\", il = \"il.ckpt\" }\n\n[axes]\nseed   = [3, 4, 5]   # seeds\npreset = [\"ppo\", \"cppo-pid\"]\n",
+        )
+        .unwrap();
+        assert_eq!(ids(&a), ids(&b));
+        assert!(ids(&a).iter().all(|id| id.len() == 12 && id.chars().all(|c| c.is_ascii_hexdigit())));
+        assert_eq!(a.variants[0].dir, d.path().join("m").join(format!("ppo-s3-{}", a.variants[0].id)));
+    }
+
+    #[test]
+    fn ids_follow_the_contents_a_run_depends_on() {
+        let d = folder();
+        let with = |params: &str, extra: &str| {
+            sweep(d.path(), &format!("{BASE}params = {params:?}\n{extra}[axes]\nseed = [0]\n")).unwrap().variants[0]
+                .id
+                .clone()
+        };
+        let a = with("a.toml", "");
+        assert_eq!(a, with("a-copy.toml", ""), "a renamed file with the same contents is the same run");
+        assert_ne!(a, with("b.toml", ""), "other simulator parameters are another run");
+        assert_ne!(a, with("a.toml", "sets = [\"pid.kp=0.5\"]\n"), "another learner setting is another run");
+        // The imitation model counts only for presets that start from it.
+        let no_il = || {
+            sweep(d.path(), &format!("{BASE}preset = \"acppo-pid-no-il\"\n[axes]\nseed = [0]\n")).unwrap().variants[0]
+                .id
+                .clone()
+        };
+        let before = no_il();
+        std::fs::write(d.path().join("il.ckpt"), "another imitation model").unwrap();
+        assert_ne!(a, with("a.toml", ""));
+        assert_eq!(before, no_il());
+    }
+
+    #[test]
+    fn setting_axes_become_sets_and_groups_add_their_own_base() {
+        let d = folder();
+        let s = sweep(
+            d.path(),
+            &format!(
+                "dir = \"{{group}}-{{preset}}-kp{{pid.kp}}-s{{seed}}\"\n{BASE}\n[[group]]\nname = \"tuned\"\npreset = \"cppo-pid\"\n\
+                 [group.axes]\n\"pid.kp\" = [0.1, 0.5]\nseed = [0, 1]\n\n[[group]]\nname = \"plain\"\ndir = \"plain-s{{seed}}\"\nparams = \"b.toml\"\n\
+                 [group.axes]\nseed = [0]\n"
+            ),
+        )
+        .unwrap();
+        assert_eq!(s.variants.len(), 5);
+        let v = &s.variants[1];
+        assert_eq!((v.group.as_str(), v.preset.as_str(), v.seed), ("tuned", "cppo-pid", 1));
+        assert_eq!(v.sets, vec!["pid.kp=0.1".to_string()]);
+        assert_eq!(v.dir.file_name().unwrap(), "tuned-cppo-pid-kp0.1-s1");
+        assert_eq!(v.setting(), "tuned cppo-pid pid.kp=0.1");
+        let plain = &s.variants[4];
+        assert_eq!(plain.dir.file_name().unwrap(), "plain-s0");
+        assert_eq!(plain.params.as_deref(), Some(d.path().join("b.toml").as_path()));
+        assert_eq!(plain.preset, "acppo-pid");
+    }
+}

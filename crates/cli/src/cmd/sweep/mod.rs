@@ -284,12 +284,12 @@ fn run_sweep(a: &RunArgs) -> Result<()> {
     };
     let poll = Duration::from_secs_f64(a.poll.max(0.1));
     let todo = wanted(&sweep);
-    if todo.is_empty() {
-        println!("sweep {}: nothing to run", sweep.name);
-        return status(&sweep, false);
-    }
     match a.backend {
         Backend::Local => {
+            if todo.is_empty() {
+                println!("sweep {}: nothing to run", sweep.name);
+                return status(&sweep, false);
+            }
             let jobs = if a.jobs == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { a.jobs };
             let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
             let failures = task::run_local(&sweep, &pool, show)?;
@@ -298,28 +298,47 @@ fn run_sweep(a: &RunArgs) -> Result<()> {
             }
         }
         Backend::Slurm => {
-            let mut s = sweep.file.slurm.clone();
-            s.partition = a.partition.clone().or(s.partition);
-            s.time = a.time.clone().or(s.time);
-            s.cpus_per_task = a.cpus_per_task.or(s.cpus_per_task);
-            s.max_parallel = a.max_parallel.or(s.max_parallel);
-            let job = slurm::submit(&sweep, &s, &todo, &exe)?;
-            println!("submitted Slurm job {} (array of {} tasks)", job.job_id, todo.len());
+            // Tasks still queued from an earlier submission are followed, not submitted again.
+            let (mut live, queued) = slurm::live(&sweep)?;
+            let todo: Vec<usize> = todo.into_iter().filter(|i| !queued.contains(i)).collect();
+            if todo.is_empty() && live.is_empty() {
+                println!("sweep {}: nothing to run", sweep.name);
+                return status(&sweep, false);
+            }
+            if !todo.is_empty() {
+                let mut s = sweep.file.slurm.clone();
+                s.partition = a.partition.clone().or(s.partition);
+                s.time = a.time.clone().or(s.time);
+                s.cpus_per_task = a.cpus_per_task.or(s.cpus_per_task);
+                s.max_parallel = a.max_parallel.or(s.max_parallel);
+                let job = slurm::submit(&sweep, &s, &todo, &exe)?;
+                println!("submitted Slurm job {} (array of {} tasks)", job.job_id, todo.len());
+                live.push(job);
+            }
             if a.no_wait {
                 return Ok(());
             }
-            slurm::follow(&sweep, &job, poll, show)?;
+            slurm::follow(&sweep, &live, poll, show)?;
         }
         Backend::Ray => {
             let client = ray_client(&sweep, a.address.as_deref(), a.token_file.as_deref())?;
             let version = client.version().context("reaching the Ray job server")?;
-            let cpus = a.num_cpus.or(sweep.file.ray.num_cpus).unwrap_or(1.0);
-            let subs = ray::submit(&sweep, &client, &todo, cpus, &exe)?;
-            println!("submitted {} Ray jobs to Ray {version}", subs.len());
+            let mut open = ray::open(&sweep, &client)?;
+            let todo: Vec<usize> = todo.into_iter().filter(|i| !open.iter().any(|s| s.index == *i)).collect();
+            if todo.is_empty() && open.is_empty() {
+                println!("sweep {}: nothing to run", sweep.name);
+                return status(&sweep, false);
+            }
+            if !todo.is_empty() {
+                let cpus = a.num_cpus.or(sweep.file.ray.num_cpus).unwrap_or(1.0);
+                let subs = ray::submit(&sweep, &client, &todo, cpus, &exe)?;
+                println!("submitted {} Ray jobs to Ray {version}", subs.len());
+                open.extend(subs);
+            }
             if a.no_wait {
                 return Ok(());
             }
-            for (i, st, msg) in ray::follow(&sweep, &client, &subs, poll, show)? {
+            for (i, st, msg) in ray::follow(&sweep, &client, &open, poll, show)? {
                 tracing::warn!("variant {i}: Ray job ended {st}: {msg}");
             }
         }

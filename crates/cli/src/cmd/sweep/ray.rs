@@ -272,6 +272,22 @@ fn save_log(sweep: &Sweep, client: &RayClient, s: &Submission) {
     }
 }
 
+/// The sweep's submissions that have not ended yet (each variant's latest).
+pub fn open(sweep: &Sweep, client: &RayClient) -> Result<Vec<Submission>> {
+    let mut latest: std::collections::BTreeMap<usize, Submission> = std::collections::BTreeMap::new();
+    for s in submissions(sweep)? {
+        latest.insert(s.index, s);
+    }
+    let mut out = Vec::new();
+    for s in latest.into_values() {
+        let (st, _) = client.status(&s.submission_id)?;
+        if !TERMINAL.contains(&st.as_str()) {
+            out.push(s);
+        }
+    }
+    Ok(out)
+}
+
 /// Stops the sweep's open jobs of `indices` (all of them when empty); returns how many.
 pub fn cancel(sweep: &Sweep, client: &RayClient, indices: &[usize]) -> Result<usize> {
     let mut n = 0;

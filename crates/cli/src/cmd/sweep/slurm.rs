@@ -154,45 +154,74 @@ pub fn final_states(job: &SlurmJob) -> Vec<(usize, String, String)> {
         .collect()
 }
 
-/// Polls the queue every `poll` until `job` has left it, with a progress bar of the sweep's
-/// episodes. A queue that cannot be read for ten polls in a row is an error (the tasks go on).
-pub fn follow(sweep: &Sweep, job: &SlurmJob, poll: Duration, show: bool) -> Result<()> {
+/// The sweep's recorded jobs that still have tasks in the queue, and the variant indices those
+/// tasks stand for (queued or running).
+pub fn live(sweep: &Sweep) -> Result<(Vec<SlurmJob>, Vec<usize>)> {
+    let mut jobs_left = Vec::new();
+    let mut indices = Vec::new();
+    for job in jobs(sweep)? {
+        let q = queued(&job)?;
+        if !q.is_empty() {
+            // A task being torn down (COMPLETING, e.g. just cancelled) will not train any more.
+            let alive =
+                q.iter().filter(|(_, st)| !matches!(st.as_str(), "COMPLETING" | "CANCELLED" | "COMPLETED" | "FAILED"));
+            indices.extend(alive.flat_map(|(task, _)| entry_indices(task)));
+            jobs_left.push(job);
+        }
+    }
+    indices.sort_unstable();
+    indices.dedup();
+    Ok((jobs_left, indices))
+}
+
+/// Polls the queue every `poll` until every job of `jobs` has left it, with a progress bar of
+/// the sweep's episodes. A queue that cannot be read for ten polls in a row is an error (the
+/// tasks go on).
+pub fn follow(sweep: &Sweep, jobs: &[SlurmJob], poll: Duration, show: bool) -> Result<()> {
     let bar = episode_bar(sweep, show);
     let mut misses = 0;
-    loop {
+    let mut open: Vec<&SlurmJob> = jobs.iter().collect();
+    while !open.is_empty() {
         bar.set_position(episodes_done(sweep));
-        match queued(job) {
-            Ok(q) if q.is_empty() => break,
-            Ok(q) => {
-                misses = 0;
-                let running = q.iter().filter(|(_, s)| s == "RUNNING").count();
-                bar.set_message(format!(
-                    "{} runs, job {}: {running} running, {} queued",
-                    sweep.variants.len(),
-                    job.job_id,
-                    q.len() - running
-                ));
-            }
-            Err(e) => {
-                misses += 1;
-                if misses >= 10 {
-                    bar.finish_and_clear();
-                    return Err(e.context(format!(
-                        "lost track of job {}; its tasks go on: check with `sweep status`",
-                        job.job_id
-                    )));
+        let mut still = Vec::new();
+        let (mut running, mut waiting) = (0, 0);
+        for job in open {
+            match queued(job) {
+                Ok(q) if q.is_empty() => {
+                    misses = 0;
+                    for (index, st, code) in final_states(job) {
+                        if st != "COMPLETED" {
+                            tracing::warn!("array task {}_{index} ended {st} (exit code {code})", job.job_id);
+                        }
+                    }
+                }
+                Ok(q) => {
+                    misses = 0;
+                    running += q.iter().filter(|(_, s)| s == "RUNNING").count();
+                    waiting += q.iter().filter(|(_, s)| s != "RUNNING").count();
+                    still.push(job);
+                }
+                Err(e) => {
+                    misses += 1;
+                    if misses >= 10 {
+                        bar.finish_and_clear();
+                        return Err(e.context(format!(
+                            "lost track of job {}; its tasks go on: check with `sweep status`",
+                            job.job_id
+                        )));
+                    }
+                    still.push(job);
                 }
             }
         }
-        std::thread::sleep(poll);
+        open = still;
+        bar.set_message(format!("{} runs; Slurm: {running} running, {waiting} queued", sweep.variants.len()));
+        if !open.is_empty() {
+            std::thread::sleep(poll);
+        }
     }
     bar.set_position(episodes_done(sweep));
     bar.finish_and_clear();
-    for (index, st, code) in final_states(job) {
-        if st != "COMPLETED" {
-            tracing::warn!("array task {}_{index} ended {st} (exit code {code})", job.job_id);
-        }
-    }
     Ok(())
 }
 
