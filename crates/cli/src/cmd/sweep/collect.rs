@@ -32,6 +32,16 @@ pub struct Row {
     pub violating: f64,
 }
 
+/// One setting's evaluated seeds.
+#[derive(Default)]
+struct Seeds {
+    seeds: Vec<u64>,
+    rewards: Vec<f64>,
+    costs: Vec<f64>,
+    limit: f64,
+    unfinished: usize,
+}
+
 fn summary(scores: &[f64]) -> [f64; 4] {
     match seed_summary(scores) {
         Some((mean, iqm, ci)) => [mean, iqm, ci.lo, ci.hi],
@@ -51,18 +61,18 @@ pub fn collect(sweep: &Sweep, rollouts: usize, seed: u64) -> Result<(Vec<Row>, S
             Ok((v.index, report.reward_mean, report.cost_mean, limit))
         })
         .collect::<Result<Vec<_>>>()?;
-    let mut by_setting: BTreeMap<String, (Vec<u64>, Vec<f64>, Vec<f64>, f64, usize)> = BTreeMap::new();
+    let mut by_setting: BTreeMap<String, Seeds> = BTreeMap::new();
     for v in &sweep.variants {
-        by_setting.entry(v.setting()).or_insert_with(|| (Vec::new(), Vec::new(), Vec::new(), f64::NAN, 0)).4 += 1;
+        by_setting.entry(v.setting()).or_default().unfinished += 1;
     }
     for (index, reward, cost, limit) in evals {
         let v = &sweep.variants[index];
         let e = by_setting.get_mut(&v.setting()).expect("every setting was entered");
-        e.0.push(v.seed);
-        e.1.push(reward);
-        e.2.push(cost);
-        e.3 = limit;
-        e.4 -= 1;
+        e.seeds.push(v.seed);
+        e.rewards.push(reward);
+        e.costs.push(cost);
+        e.limit = limit;
+        e.unfinished -= 1;
     }
     // Keep the manifest's order of settings.
     let mut order: Vec<String> = Vec::new();
@@ -74,19 +84,19 @@ pub fn collect(sweep: &Sweep, rollouts: usize, seed: u64) -> Result<(Vec<Row>, S
     let rows: Vec<Row> = order
         .into_iter()
         .map(|setting| {
-            let (seeds, rewards, costs, limit, unfinished) = by_setting.remove(&setting).expect("entered above");
-            let violating = if costs.is_empty() {
+            let e = by_setting.remove(&setting).expect("entered above");
+            let violating = if e.costs.is_empty() {
                 f64::NAN
             } else {
-                costs.iter().filter(|c| **c > limit).count() as f64 / costs.len() as f64
+                e.costs.iter().filter(|c| **c > e.limit).count() as f64 / e.costs.len() as f64
             };
             Row {
                 setting,
-                seeds,
-                unfinished,
-                reward: summary(&rewards),
-                cost: summary(&costs),
-                cost_limit: limit,
+                seeds: e.seeds,
+                unfinished: e.unfinished,
+                reward: summary(&e.rewards),
+                cost: summary(&e.costs),
+                cost_limit: e.limit,
                 violating,
             }
         })
