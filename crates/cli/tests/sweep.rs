@@ -116,3 +116,30 @@ fn bad_manifests_are_refused_before_anything_is_written() {
         assert!(!dir.path().join("runs").exists(), "{what}: something was written");
     }
 }
+
+#[test]
+fn a_failed_variant_is_reported_with_its_log_and_the_others_finish() {
+    let f = Fixture::new(48);
+    let m = manifest(&f, "m.toml", "runs");
+    let out = f.root.join("runs");
+    // A run directory with a checkpoint but nothing else: its resume fails, the file is left alone.
+    let broken = out.join("ppo-s1");
+    std::fs::create_dir_all(&broken).unwrap();
+    std::fs::write(broken.join("checkpoint.ckpt"), b"not a checkpoint").unwrap();
+    let o = bin().args(["sweep", "run", "--no-progress", "--jobs", "2"]).arg(&m).output().unwrap();
+    assert!(!o.status.success(), "a sweep with a failed variant must not report success");
+    assert!(text(&o).contains("1 variant(s) not finished"), "{}", text(&o));
+    let status = ok(bin().args(["sweep", "status"]).arg(&m));
+    assert!(status.contains("3 done, 0 running, 1 failed"), "{status}");
+    let failed_line =
+        status.lines().position(|l| l.contains("failed ") && l.contains("ppo s1")).expect("the failed row");
+    let tail: String = status.lines().skip(failed_line + 1).take_while(|l| l.trim_start().starts_with('|')).collect();
+    assert!(tail.contains("not a run directory"), "the log's tail names the cause: {status}");
+    assert_eq!(std::fs::read(broken.join("checkpoint.ckpt")).unwrap(), b"not a checkpoint");
+    // Once the cause is gone, a rerun trains it; the others are not touched.
+    let done_before = std::fs::metadata(out.join("ppo-s0/checkpoint.ckpt")).unwrap().modified().unwrap();
+    std::fs::remove_dir_all(&broken).unwrap();
+    ok(bin().args(["sweep", "run", "--no-progress"]).arg(&m));
+    assert!(ok(bin().args(["sweep", "status"]).arg(&m)).contains("4 done"));
+    assert_eq!(std::fs::metadata(out.join("ppo-s0/checkpoint.ckpt")).unwrap().modified().unwrap(), done_before);
+}

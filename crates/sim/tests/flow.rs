@@ -103,9 +103,9 @@ fn a_file_without_the_flow_table_has_still_water() {
 }
 
 #[test]
-fn the_quadruped_refuses_flow_terms_it_does_not_feel() {
+fn the_quadruped_refuses_the_towing_tanks_flow_terms_and_points_at_its_own_current() {
     let mut limb = TowingTankParams::default();
     limb.flow.current.enabled = true;
     let err = safeswim_sim::Quadruped::new(&limb, safeswim_sim::QuadrupedParams::default()).unwrap_err();
-    assert!(err.to_string().contains("towing tank only"), "{err}");
+    assert!(err.to_string().contains("[current]"), "{err}");
 }

@@ -387,11 +387,3 @@ fn a_sheared_current_turns_the_robot_and_its_mirror_the_other_way() {
     let c = run(&mut none, &limb, &g, &g, 0.0, 120);
     assert!(c.last().unwrap().state.eta[5].abs() < 1e-9);
 }
-
-#[test]
-fn the_towing_tanks_flow_terms_are_refused_with_a_pointer_to_the_tanks_current() {
-    let mut limb = TowingTankParams::default();
-    limb.flow.current.enabled = true;
-    let err = Quadruped::new(&limb, QuadrupedParams::default()).unwrap_err().to_string();
-    assert!(err.contains("[current]"), "{err}");
-}
