@@ -45,6 +45,7 @@ pub mod paddle;
 pub mod params;
 pub mod plant;
 pub mod quadruped;
+pub mod render;
 pub mod rollout;
 pub mod sensor;
 pub mod servo;

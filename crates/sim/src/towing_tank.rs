@@ -185,6 +185,26 @@ impl TowingTank {
         self.last_pose
     }
 
+    /// The fold state of each web strip (1 spread, `folding.factor` folded).
+    pub fn fold_states(&self) -> &[f64] {
+        self.paddle.fold_states()
+    }
+
+    /// The hydrodynamic load on the web at the last physics step (true, before the sensor).
+    pub fn web_load(&self) -> PaddleLoad {
+        self.last_load
+    }
+
+    /// The limb as it is now, for a picture ([`crate::render::limb_scene`]).
+    pub fn frame(&self) -> crate::render::LimbFrame {
+        crate::render::LimbFrame {
+            time: self.time(),
+            pose: self.last_pose,
+            folds: self.paddle.fold_states().to_vec(),
+            force: self.last_load.force,
+        }
+    }
+
     fn phase(&self) -> [f64; 2] {
         let (s, c) = (TAU * self.phase_clock_hz * self.time()).sin_cos();
         [s, c]
