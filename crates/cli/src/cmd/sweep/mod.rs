@@ -244,17 +244,23 @@ fn status(sweep: &Sweep, json: bool) -> Result<()> {
     Ok(())
 }
 
-/// The variants a run should start tasks for, with the others reported.
-fn wanted(sweep: &Sweep) -> Vec<usize> {
+/// The variants a run should start tasks for, with their states; running ones are reported.
+fn wanted(sweep: &Sweep) -> Vec<(usize, Status)> {
     let mut todo = Vec::new();
     for v in &sweep.variants {
         match state::status(&v.dir, STALE_AFTER) {
             Status::Running { via, .. } => tracing::info!("variant {} is running ({via}): left to it", v.index),
-            s if s.wants_task() => todo.push(v.index),
+            s if s.wants_task() => todo.push((v.index, s)),
             _ => {}
         }
     }
     todo
+}
+
+/// `todo` without the variants an engine still has queued and that have not started: a task
+/// that started and died (its lease dead, the engine not yet told) is submitted again.
+fn not_queued(todo: Vec<(usize, Status)>, queued: &[usize]) -> Vec<usize> {
+    todo.into_iter().filter(|(i, st)| !(queued.contains(i) && *st == Status::Pending)).map(|(i, _)| i).collect()
 }
 
 fn ray_client(sweep: &Sweep, address: Option<&str>, token_file: Option<&std::path::Path>) -> Result<ray::RayClient> {
@@ -300,7 +306,7 @@ fn run_sweep(a: &RunArgs) -> Result<()> {
         Backend::Slurm => {
             // Tasks still queued from an earlier submission are followed, not submitted again.
             let (mut live, queued) = slurm::live(&sweep)?;
-            let todo: Vec<usize> = todo.into_iter().filter(|i| !queued.contains(i)).collect();
+            let todo = not_queued(todo, &queued);
             if todo.is_empty() && live.is_empty() {
                 println!("sweep {}: nothing to run", sweep.name);
                 return status(&sweep, false);
@@ -324,7 +330,8 @@ fn run_sweep(a: &RunArgs) -> Result<()> {
             let client = ray_client(&sweep, a.address.as_deref(), a.token_file.as_deref())?;
             let version = client.version().context("reaching the Ray job server")?;
             let mut open = ray::open(&sweep, &client)?;
-            let todo: Vec<usize> = todo.into_iter().filter(|i| !open.iter().any(|s| s.index == *i)).collect();
+            let queued: Vec<usize> = open.iter().map(|s| s.index).collect();
+            let todo = not_queued(todo, &queued);
             if todo.is_empty() && open.is_empty() {
                 println!("sweep {}: nothing to run", sweep.name);
                 return status(&sweep, false);
