@@ -58,6 +58,9 @@ enum Command {
     /// Free-swimming trials of the quadruped playing a gait primitive (or a sinusoid) on all
     /// four limbs, diagonal pairs half a cycle apart; distance, force statistics, trajectory.
     Swim(cmd::swim::SwimArgs),
+    /// Animate a gait (a trained run's steady cycle, a gait primitive or a sinusoid) on the
+    /// towing tank or the quadruped, as one self-contained looping SVG.
+    Animate(cmd::animate::AnimateArgs),
     /// Reproduce the paper in simulation: BF search, IL, every method × seed, evaluation
     /// (Table I), learning curves (Fig. 2–3), gait transfer and quadruped trials (Fig. 4–6),
     /// and a report (report.md, report.html). Resumes where an interrupted run stopped.
@@ -103,6 +106,7 @@ fn main() -> ExitCode {
         Command::RecordGait(a) => cmd::record_gait::run(a),
         Command::Swim(a) => cmd::swim::run(a),
         Command::Reproduce(a) => cmd::reproduce::run(a),
+        Command::Animate(a) => cmd::animate::run(a),
         Command::Calibrate(a) => cmd::calibrate::run(a),
         Command::Robustness(a) => cmd::robustness::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod animate;
 pub mod bf_search;
 pub mod calibrate;
 pub mod eval;

@@ -72,8 +72,16 @@ pub fn quad_box(body: &QuadrupedParams, how: Projection) -> ([f64; 2], [f64; 2])
     let t = &body.tank;
     match how {
         Projection::Top => ([0.0, -0.5 * t.width], [t.length, 0.5 * t.width]),
-        Projection::Side => ([0.0, -t.depth], [t.length, 0.08 * t.depth]),
+        Projection::Side => ([0.0, -t.depth], [t.length, 0.1 * t.depth]),
     }
+}
+
+/// The height (px) at which a picture `width` pixels wide shows the `how` view of the tank
+/// without spare rows.
+pub fn fitted_height(body: &QuadrupedParams, how: Projection, width: u32) -> u32 {
+    let (lo, hi) = quad_box(body, how);
+    let inner = (f64::from(width) - 12.0) * (hi[1] - lo[1]) / (hi[0] - lo[0]);
+    (inner + 12.0).ceil() as u32
 }
 
 /// The view of a `width × height` picture of the tank of `body`.
