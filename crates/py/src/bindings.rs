@@ -193,6 +193,23 @@ impl PyTowingTank {
     fn params_toml(&self) -> String {
         self.core.env().params().to_toml_string()
     }
+
+    /// The limb now as `height × width × 3` RGB bytes (side view).
+    fn render_rgb<'py>(&self, py: Python<'py>, width: u32, height: u32) -> PyResult<Bound<'py, PyBytes>> {
+        check_size(width, height)?;
+        let core = &self.core;
+        let rgb = py.detach(|| core.render_rgb(width, height));
+        Ok(PyBytes::new(py, &rgb))
+    }
+}
+
+/// Frames between 16 and 4096 pixels a side.
+fn check_size(width: u32, height: u32) -> PyResult<()> {
+    if (16..=4096).contains(&width) && (16..=4096).contains(&height) {
+        Ok(())
+    } else {
+        Err(PyValueError::new_err(format!("frame size must be 16 to 4096 px a side, got {width} × {height}")))
+    }
 }
 
 /// `n` towing-tank environments stepped in one call (see `safeswim.vector.TowingTankVec`).
@@ -323,6 +340,15 @@ impl PyQuadruped {
         let core = QuadCore::new(&limb, body.clone(), mode, estimator).map_err(value_err)?;
         let core = core.with_cost(cost).map_err(value_err)?;
         Ok(PyQuadruped { core, limb, body })
+    }
+
+    /// The trial now as RGB bytes, the tank from above over the tank from the side; returns
+    /// `(bytes, height)` for frames `width` pixels wide.
+    fn render_rgb<'py>(&self, py: Python<'py>, width: u32) -> PyResult<(Bound<'py, PyBytes>, u32)> {
+        check_size(width, 16)?;
+        let core = &self.core;
+        let (rgb, height) = py.detach(|| core.render_rgb(width));
+        Ok((PyBytes::new(py, &rgb), height))
     }
 
     /// Names of `info["costs"]`, in order.

@@ -104,6 +104,8 @@ pub struct QuadCore {
     steps: usize,
     episode_steps: usize,
     running: bool,
+    /// Centre-of-buoyancy positions since the reset, for pictures.
+    trail: Vec<[f64; 3]>,
 }
 
 impl QuadCore {
@@ -130,7 +132,29 @@ impl QuadCore {
             obs: [0.0; QUAD_OBS_DIM],
             steps: 0,
             running: false,
+            trail: Vec::new(),
         })
+    }
+
+    /// The trial now as a `height × width × 3` RGB frame, the tank from above over the tank
+    /// from the side (each as tall as it needs at `width`); returns the frame and its height.
+    pub fn render_rgb(&self, width: u32) -> (Vec<u8>, u32) {
+        use safeswim_sim::render::{fitted_height, quad_scene, Projection, QuadFrame};
+        let body = self.sim.params();
+        let f = QuadFrame {
+            time: self.sim.time(),
+            state: self.sim.state(),
+            limbs: self.sim.limbs().each_ref().map(|l| l.pose()),
+            trail: self.trail.clone(),
+        };
+        let mut rgb = Vec::new();
+        let mut height = 0;
+        for how in [Projection::Top, Projection::Side] {
+            let h = fitted_height(body, how, width);
+            rgb.extend(quad_scene(body, self.sim.limb_params(), &f, how, width, h).to_rgb());
+            height += h;
+        }
+        (rgb, height)
     }
 
     /// The same environment with the cost signal called `name` as its step's cost; an unknown
@@ -167,6 +191,7 @@ impl QuadCore {
     pub fn reset(&mut self, seed: u64) -> Result<[f64; QUAD_OBS_DIM], CoreError> {
         let pose = [self.sim.limb_params().reset; 4];
         let state = self.sim.reset(seed, pose)?;
+        self.trail = vec![[state.eta[0], state.eta[1], state.eta[2]]];
         self.setpoints = pose;
         self.cost.reset();
         self.steps = 0;
@@ -204,6 +229,7 @@ impl QuadCore {
         match self.sim.step(self.setpoints) {
             Ok(s) => {
                 self.steps += 1;
+                self.trail.push([s.state.eta[0], s.state.eta[1], s.state.eta[2]]);
                 let costs = [self.cost.push(s.propulsor.fz), s.pitch_excursion(), s.surface_contact()];
                 let angles = s.joints.map(|j| j.angle);
                 let rates = s.joints.map(|j| j.velocity);

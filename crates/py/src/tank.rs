@@ -123,6 +123,11 @@ impl TankCore {
         &self.env
     }
 
+    /// The limb now as an `height × width × 3` RGB frame (side view: carriage, limb, web, force).
+    pub fn render_rgb(&self, width: u32, height: u32) -> Vec<u8> {
+        safeswim_sim::render::limb_scene(self.env.params(), &self.env.frame(), width, height).to_rgb()
+    }
+
     /// Starts an episode with `seed`.
     pub fn reset(&mut self, seed: u64) -> Result<[f64; OBS_DIM], CoreError> {
         self.cost.reset();

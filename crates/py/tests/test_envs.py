@@ -243,3 +243,48 @@ def test_domain_randomization_draws_per_reset_from_the_seed():
     vec = TowingTankVec(2, randomize=spec, episode_steps=5)
     obs, _ = vec.reset(seed=0)
     assert obs.shape == (2, 9)
+
+
+@pytest.mark.parametrize("env_class", [TowingTankEnv, TowingTankSafeEnv, QuadrupedSwimEnv])
+def test_rgb_frames_have_the_declared_shape_repeat_by_seed_and_follow_the_motion(env_class):
+    def frames(seed):
+        env = env_class(render_mode="rgb_array")
+        assert "rgb_array" in env.metadata["render_modes"] and env.metadata["render_fps"] == 20
+        env.reset(seed=seed)
+        out = [env.render()]
+        for k in range(12):
+            env.step(np.full(env.action_space.shape, 1.0 if k < 6 else -1.0, dtype=np.float32))
+            out.append(env.render())
+        return out
+
+    a, b = frames(5), frames(5)
+    for f in a:
+        assert f.dtype == np.uint8 and f.ndim == 3 and f.shape[2] == 3 and f.shape[1] == 480
+    assert all(np.array_equal(x, y) for x, y in zip(a, b)), "the same seed and actions give the same frames"
+    assert not np.array_equal(a[0], a[6]), "the frame follows the limbs as they move"
+    # Not blank: the picture has the water's colour and at least the limbs' dark grey.
+    colours = {tuple(int(v) for v in c) for c in np.unique(a[6].reshape(-1, 3), axis=0)}
+    assert (232, 242, 250) in colours and (60, 60, 70) in colours
+
+
+def test_render_without_a_render_mode_gives_nothing_and_a_bad_mode_is_refused():
+    env = TowingTankEnv()
+    env.reset(seed=0)
+    assert env.render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        TowingTankEnv(render_mode="human")
+    with pytest.raises(ValueError, match="render_mode"):
+        QuadrupedSwimEnv(render_mode="ansi")
+
+
+def test_record_video_writes_an_mp4_of_an_episode(tmp_path):
+    pytest.importorskip("moviepy", reason="RecordVideo needs moviepy (pip install moviepy)")
+    env = gym.make("safeswim/TowingTank-v0", render_mode="rgb_array", episode_steps=30)
+    env = gym.wrappers.RecordVideo(env, str(tmp_path / "videos"), episode_trigger=lambda e: True, disable_logger=True)
+    env.reset(seed=1)
+    truncated = False
+    while not truncated:
+        _, _, _, truncated, _ = env.step(env.action_space.sample())
+    env.close()
+    videos = list((tmp_path / "videos").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000, videos

@@ -69,6 +69,12 @@ def _randomize_toml(randomize: Optional[Mapping[str, Mapping[str, Any]]]) -> Opt
     return "\n".join(f"{json.dumps(k)} = {_toml_literal(k, d)}" for k, d in randomize.items()) + "\n"
 
 
+def _check_render_mode(mode: Optional[str], metadata: Mapping[str, Any]) -> Optional[str]:
+    if mode is not None and mode not in metadata["render_modes"]:
+        raise ValueError(f"render_mode must be one of {metadata['render_modes']} or None, got {mode!r}")
+    return mode
+
+
 def _read(path: Optional[str]) -> Optional[str]:
     if path is None:
         return None
@@ -157,9 +163,16 @@ class TowingTankEnv(gym.Env):
         cost_names: the names of ``info["costs"]``, in order
             (``("lift", "torque_rms", "torque_peak", "power")``).
         cost_name: the chosen signal.
+
+    Rendering: ``render_mode="rgb_array"`` makes :meth:`render` return the limb now as a
+    ``(RENDER_HEIGHT, RENDER_WIDTH, 3)`` uint8 frame in side view (carriage, thigh, shank, the web
+    strip by strip as wide as it is spread, the web's force); ``gymnasium.wrappers.RecordVideo``
+    records such frames at ``metadata["render_fps"]``, the control rate.
     """
 
-    metadata = {"render_modes": [], "render_fps": 20}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+    RENDER_WIDTH = 480
+    RENDER_HEIGHT = 320
 
     def __init__(
         self,
@@ -191,8 +204,15 @@ class TowingTankEnv(gym.Env):
         self.cost_name: str = self._native.cost_name
         self.observation_space = _box(self._native.observation_bounds())
         self.action_space = spaces.Box(low=-1.0, high=1.0, shape=(2,), dtype=np.float32)
-        self.render_mode = render_mode
+        self.render_mode = _check_render_mode(render_mode, self.metadata)
         self.episode_steps = self._native.episode_steps
+
+    def render(self) -> Optional[np.ndarray]:
+        """The limb now as an RGB frame with ``render_mode="rgb_array"``, else ``None``."""
+        if self.render_mode != "rgb_array":
+            return None
+        w, h = self.RENDER_WIDTH, self.RENDER_HEIGHT
+        return np.frombuffer(self._native.render_rgb(w, h), dtype=np.uint8).reshape(h, w, 3)
 
     @property
     def params_toml(self) -> str:
@@ -290,7 +310,8 @@ class QuadrupedSwimEnv(gym.Env):
         cost_name: the chosen signal.
     """
 
-    metadata = {"render_modes": [], "render_fps": 20}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+    RENDER_WIDTH = 480
 
     def __init__(
         self,
@@ -322,8 +343,17 @@ class QuadrupedSwimEnv(gym.Env):
         self._dim = self._native.action_dim
         self.observation_space = _box(self._native.observation_bounds())
         self.action_space = spaces.Box(low=-1.0, high=1.0, shape=(self._dim,), dtype=np.float32)
-        self.render_mode = render_mode
+        self.render_mode = _check_render_mode(render_mode, self.metadata)
         self.episode_steps = self._native.episode_steps
+
+    def render(self) -> Optional[np.ndarray]:
+        """The trial now as an RGB frame with ``render_mode="rgb_array"`` (the tank from above
+        over the tank from the side, with the path so far), else ``None``."""
+        if self.render_mode != "rgb_array":
+            return None
+        w = self.RENDER_WIDTH
+        rgb, h = self._native.render_rgb(w)
+        return np.frombuffer(rgb, dtype=np.uint8).reshape(h, w, 3)
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         super().reset(seed=seed)
