@@ -34,6 +34,28 @@ pub enum Block {
     },
 }
 
+/// The page's own check, for headless browsers (`chromium --headless --dump-dom`): once loaded it
+/// appends a hidden `<pre id="selfcheck">` with the number of figures, how many of them drew an
+/// SVG of non-zero size, how many did not (and broken images), and the page's scroll width
+/// against the window's, so a test can read whether everything rendered and nothing overflows.
+const SELF_CHECK: &str = r#"<script>
+window.addEventListener("load", function () {
+  var figures = document.querySelectorAll("figure"), drawn = 0, broken = 0;
+  figures.forEach(function (f) {
+    var g = f.querySelector("svg"), r = g && g.getBoundingClientRect();
+    if (r && r.width > 0 && r.height > 0) { drawn++; } else { broken++; }
+  });
+  document.querySelectorAll("img").forEach(function (i) { if (!(i.complete && i.naturalWidth > 0)) { broken++; } });
+  var e = document.createElement("pre");
+  e.id = "selfcheck";
+  e.hidden = true;
+  e.textContent = JSON.stringify({ figures: figures.length, drawn: drawn, broken: broken,
+    scrollWidth: document.documentElement.scrollWidth, innerWidth: window.innerWidth });
+  document.body.appendChild(e);
+});
+</script>
+"#;
+
 /// A report: a title and its blocks.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Document {
@@ -146,7 +168,7 @@ impl Document {
             "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>\n\
              body {{ font-family: system-ui, sans-serif; max-width: 1050px; margin: 2em auto; padding: 0 1em; \
              color: #222; line-height: 1.45; }}\n\
-             table {{ border-collapse: collapse; margin: 1em 0; }}\n\
+             table {{ border-collapse: collapse; margin: 1em 0; display: block; overflow-x: auto; }}\n\
              th, td {{ border: 1px solid #bbb; padding: 0.3em 0.6em; text-align: left; }}\n\
              th {{ background: #f0f0f0; }}\n\
              figure {{ margin: 1.5em 0; }} figure svg {{ max-width: 100%; height: auto; }}\n\
@@ -198,6 +220,7 @@ impl Document {
                 }
             }
         }
+        s.push_str(SELF_CHECK);
         s.push_str("</body>\n</html>\n");
         s
     }

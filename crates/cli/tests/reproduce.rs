@@ -105,6 +105,9 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
         "acppo-pid+dr",
         "Domain randomisation: over the perturbed levels",
         "figures/fig8_robustness_violation.svg",
+        "The gaits, animated",
+        "animations/acppo-pid-tank.svg",
+        "animations/bf-quadruped.svg",
     ] {
         assert!(md.contains(needle), "report.md lacks {needle:?}");
     }
@@ -128,9 +131,16 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
     let methods: std::collections::BTreeSet<&str> =
         sweep.as_array().unwrap().iter().map(|m| m["method"].as_str().unwrap()).collect();
     assert_eq!(methods.len(), PRESETS.len() + 1, "{methods:?}");
+    // One towing-tank and one quadruped animation per transferred method (the seven trained
+    // with imitation and BF), each a looping SVG.
+    let animations: Vec<_> = std::fs::read_dir(out.join("animations")).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(animations.len(), 2 * 8, "{animations:?}");
+    for a in &animations {
+        assert!(read(a).contains("repeatCount=\"indefinite\""), "{} is not an animation", a.display());
+    }
     let html = read(&out.join("report.html"));
     assert!(html.starts_with("<!DOCTYPE html>"));
-    assert_eq!(html.matches("<svg").count(), 8, "eight inline figures");
+    assert_eq!(html.matches("<svg").count(), 8 + 16, "eight inline figures and sixteen animations");
     // The training stage ran as a sweep: its manifest is one `sweep` reads, with every run done.
     let manifest = out.join("train/sweep/manifest.toml");
     let status = safeswim(&["sweep", "status", manifest.to_str().unwrap()]);

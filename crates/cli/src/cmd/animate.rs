@@ -127,7 +127,8 @@ pub fn tank_frames(
     Ok((frames, rate / every as f64))
 }
 
-/// The quadruped animation's frames: top view above side view.
+/// The quadruped animation's frames: top view above side view, each as tall as it needs at
+/// `width` pixels wide.
 pub fn quad_frames(
     limb: &TowingTankParams,
     body: &QuadrupedParams,
@@ -135,7 +136,7 @@ pub fn quad_frames(
     cycles: f64,
     fps: f64,
     seed: u64,
-    size: (u32, u32),
+    width: u32,
 ) -> Result<(Vec<Sheet>, f64)> {
     g.validate()?;
     let mut quad = Quadruped::new(limb, body.clone()).context("building the quadruped")?;
@@ -145,7 +146,7 @@ pub fn quad_frames(
     let coordination = Coordination::HalfCycle;
     let start = quad.reset(seed, limb_setpoints(g, coordination, 0.0)).context("resetting the quadruped")?;
     let mut trail = vec![[start.eta[0], start.eta[1], start.eta[2]]];
-    let (top, side) = (fitted_height(body, Projection::Top, size.0), fitted_height(body, Projection::Side, size.0));
+    let (top, side) = (fitted_height(body, Projection::Top, width), fitted_height(body, Projection::Side, width));
     let frame = |quad: &Quadruped, trail: &[[f64; 3]]| {
         let f = QuadFrame {
             time: quad.time(),
@@ -154,8 +155,8 @@ pub fn quad_frames(
             trail: trail.to_vec(),
         };
         vec![
-            quad_scene(body, limb, &f, Projection::Top, size.0, top),
-            quad_scene(body, limb, &f, Projection::Side, size.0, side),
+            quad_scene(body, limb, &f, Projection::Top, width, top),
+            quad_scene(body, limb, &f, Projection::Side, width, side),
         ]
     };
     let mut frames = vec![frame(&quad, &trail)];
@@ -176,7 +177,7 @@ pub fn animate(a: &AnimateArgs) -> Result<usize> {
     let size = (a.width, a.height);
     let (frames, fps) = if a.quadruped {
         let body = load_quad_params(a.quad_params.as_deref())?;
-        quad_frames(&params, &body, &g, a.cycles, a.fps, a.seed, size)?
+        quad_frames(&params, &body, &g, a.cycles, a.fps, a.seed, a.width)?
     } else {
         tank_frames(&params, &g, a.cycles, a.fps, a.seed, size)?
     };

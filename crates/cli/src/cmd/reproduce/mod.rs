@@ -455,6 +455,31 @@ fn stage_swim(p: &Profile, l: &Layout, gaits: &mut [GaitEntry], limb: &TowingTan
     Ok(())
 }
 
+/// Animations for the report: each method's first gait, one cycle on the towing tank and its
+/// first free-swimming trial on the quadruped (kept when already there).
+fn stage_animations(p: &Profile, l: &Layout, gaits: &[GaitEntry], limb: &TowingTankParams) -> Result<()> {
+    use crate::cmd::animate::{quad_frames, tank_frames};
+    let body = QuadrupedParams::default();
+    for g in gaits.iter().filter(|g| g.index == 1) {
+        for quadruped in [false, true] {
+            let path = l.root.join(summary::animation_file(&g.method, quadruped));
+            if path.exists() {
+                continue;
+            }
+            let (frames, fps) = if quadruped {
+                let cycles = p.swim.seconds / g.primitive.period_s;
+                quad_frames(limb, &body, &g.primitive, cycles, 4.0, p.swim.seed, 360)?
+            } else {
+                tank_frames(limb, &g.primitive, 1.0, 10.0, p.eval.seed, (360, 240))?
+            };
+            ensure_dir(path.parent().expect("under the output directory"))?;
+            write_atomic(&path, safeswim_sim::render::animated_svg(&frames, fps).as_bytes())
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+    }
+    Ok(())
+}
+
 /// The settling rule ([`settle`]) applied to every training run's `progress.csv`.
 fn settle_runs(p: &Profile, l: &Layout, cost_limit: f64) -> Result<Vec<(String, u64, settle::Settling)>> {
     let mut out = Vec::new();
@@ -583,6 +608,7 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
     stage(6, "quadruped free swimming");
     let t = Instant::now();
     stage_swim(&p, &l, &mut gaits, &limb)?;
+    stage_animations(&p, &l, &gaits, &limb)?;
     timed("swimming", t, &mut timings)?;
 
     stage(7, "figures and report");

@@ -152,6 +152,12 @@ pub fn label(method: &str) -> &'static str {
     }
 }
 
+/// Where the report's animation of `method`'s first gait is, relative to the report: on the
+/// towing tank, or (`quadruped`) its first free-swimming trial.
+pub fn animation_file(method: &str, quadruped: bool) -> String {
+    format!("animations/{method}-{}.svg", if quadruped { "quadruped" } else { "tank" })
+}
+
 /// Order of Table I in the paper; the run without IL, which it does not list, comes last.
 fn table_order() -> impl Iterator<Item = &'static str> {
     super::paper::TABLE_ONE.iter().map(|(m, _)| *m).chain(["acppo-pid-no-il"])
@@ -538,6 +544,24 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::Claim])
             "Fig. 6 — one cycle of the commanded hip and knee angles (servo coordinates) of ACPPO-PID, PPO and BF."
                 .into(),
     });
+    d.push(Block::Heading(2, "The gaits, animated".into()));
+    d.push(Block::Para(
+        "Each method's first gait (its best seed by evaluation reward; BF: the best sinusoid of the search), played \
+         from rest: one cycle on the towing tank (the limb from the side, the web drawn as wide as it is spread, \
+         the web's force in red), and its first free-swimming trial on the quadruped (from above, then from the \
+         side, with the path of the centre of buoyancy). The animations loop."
+            .into(),
+    ));
+    for m in table_order() {
+        if r.gaits_of(m).any(|g| g.index == 1) {
+            for (quadruped, what) in [(false, "one cycle on the towing tank"), (true, "its first quadruped trial")] {
+                d.push(Block::Figure {
+                    file: animation_file(m, quadruped),
+                    caption: format!("{} — {what}.", label(m)),
+                });
+            }
+        }
+    }
     d.push(Block::Heading(2, "How to read these results".into()));
     d.push(Block::List(vec![
         "The rigs are simulated (`crates/sim`): reduced-order blade-element hydrodynamics with web folding, \
