@@ -25,7 +25,7 @@ fn a_sinusoid_animates_on_the_tank_and_on_the_quadruped() {
     // 1 cycle: 40 steps, every 4th a frame, plus the start; two pictures each.
     assert_eq!(svg.matches("<animate ").count(), 11);
     assert_eq!(svg.matches("<g transform=\"translate(0,").count(), 22);
-    assert!(svg.contains("yaw") && svg.contains("pitch"));
+    assert!(svg.contains("yaw") && svg.contains("pitch") && svg.contains("Fx "));
 }
 
 #[test]

@@ -106,6 +106,8 @@ pub struct QuadCore {
     running: bool,
     /// Centre-of-buoyancy positions since the reset, for pictures.
     trail: Vec<[f64; 3]>,
+    /// The last step's net propulsor force (surge, heave; N), for pictures.
+    force: [f64; 2],
 }
 
 impl QuadCore {
@@ -133,6 +135,7 @@ impl QuadCore {
             steps: 0,
             running: false,
             trail: Vec::new(),
+            force: [0.0; 2],
         })
     }
 
@@ -146,6 +149,7 @@ impl QuadCore {
             state: self.sim.state(),
             limbs: self.sim.limbs().each_ref().map(|l| l.pose()),
             trail: self.trail.clone(),
+            force: self.force,
         };
         let mut rgb = Vec::new();
         let mut height = 0;
@@ -192,6 +196,7 @@ impl QuadCore {
         let pose = [self.sim.limb_params().reset; 4];
         let state = self.sim.reset(seed, pose)?;
         self.trail = vec![[state.eta[0], state.eta[1], state.eta[2]]];
+        self.force = [0.0; 2];
         self.setpoints = pose;
         self.cost.reset();
         self.steps = 0;
@@ -230,6 +235,7 @@ impl QuadCore {
             Ok(s) => {
                 self.steps += 1;
                 self.trail.push([s.state.eta[0], s.state.eta[1], s.state.eta[2]]);
+                self.force = [s.propulsor.fx, s.propulsor.fz];
                 let costs = [self.cost.push(s.propulsor.fz), s.pitch_excursion(), s.surface_contact()];
                 let angles = s.joints.map(|j| j.angle);
                 let rates = s.joints.map(|j| j.velocity);

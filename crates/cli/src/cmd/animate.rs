@@ -147,24 +147,25 @@ pub fn quad_frames(
     let start = quad.reset(seed, limb_setpoints(g, coordination, 0.0)).context("resetting the quadruped")?;
     let mut trail = vec![[start.eta[0], start.eta[1], start.eta[2]]];
     let (top, side) = (fitted_height(body, Projection::Top, width), fitted_height(body, Projection::Side, width));
-    let frame = |quad: &Quadruped, trail: &[[f64; 3]]| {
+    let frame = |quad: &Quadruped, trail: &[[f64; 3]], force: [f64; 2]| {
         let f = QuadFrame {
             time: quad.time(),
             state: quad.state(),
             limbs: quad.limbs().each_ref().map(|l| l.pose()),
             trail: trail.to_vec(),
+            force,
         };
         vec![
             quad_scene(body, limb, &f, Projection::Top, width, top),
             quad_scene(body, limb, &f, Projection::Side, width, side),
         ]
     };
-    let mut frames = vec![frame(&quad, &trail)];
+    let mut frames = vec![frame(&quad, &trail, [0.0; 2])];
     for k in 1..=steps {
         let s = quad.step(limb_setpoints(g, coordination, k as f64 / rate)).with_context(|| format!("step {k}"))?;
         trail.push([s.state.eta[0], s.state.eta[1], s.state.eta[2]]);
         if k % every == 0 {
-            frames.push(frame(&quad, &trail));
+            frames.push(frame(&quad, &trail, [s.propulsor.fx, s.propulsor.fz]));
         }
     }
     Ok((frames, rate / every as f64))

@@ -34,6 +34,8 @@ pub struct QuadFrame {
     pub limbs: [LimbPose; 4],
     /// Positions of the centre of buoyancy so far (tank frame, m).
     pub trail: Vec<Vec3>,
+    /// The net propulsor force of the last step, body frame (N, surge and heave).
+    pub force: [f64; 2],
 }
 
 fn project(p: Vec3, how: Projection) -> Point {
@@ -185,7 +187,10 @@ pub fn quad_scene(
     let [roll, pitch, yaw] = [f.state.eta[3], f.state.eta[4], f.state.eta[5]].map(f64::to_degrees);
     let text = match how {
         Projection::Top => format!("t = {:.2} s  x {:.2} m  y {:+.2} m  yaw {yaw:+.0}°", f.time, cb[0], cb[1]),
-        Projection::Side => format!("t = {:.2} s  z {:+.2} m  pitch {pitch:+.0}°  roll {roll:+.0}°", f.time, cb[2]),
+        Projection::Side => format!(
+            "t = {:.2} s  z {:+.2} m  pitch {pitch:+.0}°  roll {roll:+.0}°  Fx {:+.2} N  Fz {:+.2} N",
+            f.time, cb[2], f.force[0], f.force[1]
+        ),
     };
     s.push(Shape::Text {
         at: [lo[0] + 0.02 * (hi[0] - lo[0]), hi[1] - 0.1 * (hi[1] - lo[1])],
@@ -221,6 +226,7 @@ mod tests {
             state: QuadState { eta: [cb[0], cb[1], cb[2], 0.0, 0.0, 0.0], nu: [0.0; 6] },
             limbs: [pose; 4],
             trail: vec![],
+            force: [0.0; 2],
         };
         let pts = limb_points(&body, &limb, &f);
         let reach = limb.limb.thigh_length + limb.limb.shank_length;
@@ -258,6 +264,7 @@ mod tests {
                 state: QuadState { eta: [2.0, 0.0, -0.5, roll, 0.0, 0.0], nu: [0.0; 6] },
                 limbs: [pose; 4],
                 trail: vec![],
+                force: [0.0; 2],
             };
             quad_scene(&body, &limb, &f, Projection::Side, 800, 240)
                 .to_rgb()
