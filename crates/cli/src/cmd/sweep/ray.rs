@@ -147,12 +147,7 @@ fn submissions_path(sweep: &Sweep) -> PathBuf {
 
 /// The sweep's submissions so far, oldest first.
 pub fn submissions(sweep: &Sweep) -> Result<Vec<Submission>> {
-    let path = submissions_path(sweep);
-    match std::fs::read_to_string(&path) {
-        Ok(text) => serde_json::from_str(&text).with_context(|| format!("malformed {}", path.display())),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
-        Err(e) => Err(e).with_context(|| format!("reading {}", path.display())),
-    }
+    crate::output::read_json_or_default(&submissions_path(sweep))
 }
 
 /// Reads the token of `file`, else `RAY_AUTH_TOKEN`; `None` when neither is set.

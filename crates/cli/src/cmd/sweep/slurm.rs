@@ -34,12 +34,7 @@ fn jobs_path(sweep: &Sweep) -> PathBuf {
 
 /// The jobs submitted for this sweep so far, oldest first.
 pub fn jobs(sweep: &Sweep) -> Result<Vec<SlurmJob>> {
-    let path = jobs_path(sweep);
-    match std::fs::read_to_string(&path) {
-        Ok(text) => serde_json::from_str(&text).with_context(|| format!("malformed {}", path.display())),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
-        Err(e) => Err(e).with_context(|| format!("reading {}", path.display())),
-    }
+    crate::output::read_json_or_default(&jobs_path(sweep))
 }
 
 /// Single-quotes `s` for bash.
