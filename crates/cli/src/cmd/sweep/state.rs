@@ -2,11 +2,11 @@
 //! source of truth, whatever backend ran it).
 //!
 //! A task holds a lease on its variant: `sweep_task.json` in the run directory, naming the host
-//! and process that runs it, refreshed after every episode. The file is removed when the run
-//! finishes and says `failed` (with the error) when it stopped on an error. A lease whose
-//! process is gone (same host: no such PID; another host: no refresh for `stale_after`) belongs
-//! to a killed task: the variant is *interrupted* and the next run resumes it from its
-//! checkpoint.
+//! and process that runs it, refreshed after every episode (at most once a second). The file is
+//! removed when the run finishes and says `failed` (with the error) when it stopped on an error.
+//! A lease whose process is gone (same host: no such PID; any host: no refresh for
+//! `stale_after`) belongs to a killed task: the variant is *interrupted* and the next run
+//! resumes it from its checkpoint.
 
 use anyhow::{Context, Result};
 use safeswim_core::io::write_atomic;
@@ -113,12 +113,14 @@ pub fn host_name() -> String {
         .unwrap_or_else(|| "unknown-host".into())
 }
 
-/// Whether the process of `lease` may still be running.
+/// Whether the process of `lease` may still be running: its heartbeat is recent and, on this
+/// host, its PID exists (a PID reused by another process still fails the heartbeat).
 fn alive(lease: &Lease, now: f64, stale_after: Duration) -> bool {
+    let fresh = now - lease.heartbeat < stale_after.as_secs_f64();
     if lease.host == host_name() && Path::new("/proc/self").exists() {
-        return Path::new(&format!("/proc/{}", lease.pid)).exists();
+        return fresh && Path::new(&format!("/proc/{}", lease.pid)).exists();
     }
-    now - lease.heartbeat < stale_after.as_secs_f64()
+    fresh
 }
 
 /// Episodes with a row in `progress.csv`.
@@ -240,4 +242,57 @@ pub fn tail(path: &Path, n: usize) -> Option<String> {
     let text = std::fs::read_to_string(path).ok()?;
     let lines: Vec<&str> = text.lines().collect();
     Some(lines[lines.len().saturating_sub(n)..].join("\n"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lease(host: &str, pid: u32, heartbeat: f64) -> Lease {
+        Lease {
+            state: LeaseState::Running,
+            host: host.into(),
+            pid,
+            token: 1,
+            via: "test".into(),
+            started: heartbeat,
+            heartbeat,
+            error: None,
+        }
+    }
+
+    #[test]
+    fn a_lease_is_alive_only_with_a_recent_heartbeat_and_here_a_live_pid() {
+        let (now, stale) = (1000.0, Duration::from_secs(120));
+        let me = std::process::id();
+        assert!(alive(&lease(&host_name(), me, now - 1.0), now, stale));
+        // Our own PID but a heartbeat older than the window: a reused PID, not the task.
+        assert!(!alive(&lease(&host_name(), me, now - 500.0), now, stale));
+        // Another host: the heartbeat decides.
+        assert!(alive(&lease("elsewhere", 1, now - 60.0), now, stale));
+        assert!(!alive(&lease("elsewhere", 1, now - 121.0), now, stale));
+        // This host, a PID that does not exist (PIDs stay below 2^22 on Linux).
+        if Path::new("/proc/self").exists() {
+            assert!(!alive(&lease(&host_name(), 4_194_999, now), now, stale));
+        }
+    }
+
+    #[test]
+    fn states_follow_the_run_directory() {
+        let d = tempfile::tempdir().unwrap();
+        let dir = d.path();
+        assert_eq!(status(dir, STALE_AFTER), Status::Pending);
+        let claim = Claim::take(dir, "test", STALE_AFTER).unwrap();
+        assert!(matches!(status(dir, STALE_AFTER), Status::Running { .. }));
+        // A second task cannot take a live lease.
+        assert!(Claim::take(dir, "other", STALE_AFTER).unwrap_err().to_string().contains("already being trained"));
+        claim.fail("boom").unwrap();
+        assert_eq!(status(dir, STALE_AFTER), Status::Failed { episodes: 0, error: "boom".into() });
+        let claim = Claim::take(dir, "retry", STALE_AFTER).unwrap();
+        std::fs::write(dir.join("checkpoint.ckpt"), b"x").unwrap();
+        claim.release().unwrap();
+        assert_eq!(status(dir, STALE_AFTER), Status::Interrupted { episodes: 0 });
+        std::fs::write(dir.join("learning_curve.svg"), b"x").unwrap();
+        assert_eq!(status(dir, STALE_AFTER), Status::Done);
+    }
 }
