@@ -647,16 +647,21 @@ impl RigidBody {
     /// results with the hull corrections off).
     #[inline]
     fn rhs(&self, position: &Vec3, q: &Quat, nu: &Vec6, tau: &Vec6) -> Vec6 {
-        let r = quat_rotation(q);
+        self.rhs_rotated(position, &quat_rotation(q), nu, tau)
+    }
+
+    /// [`Self::rhs`] from R(q), for callers that have it already.
+    #[inline]
+    fn rhs_rotated(&self, position: &Vec3, r: &Mat3, nu: &Vec6, tau: &Vec6) -> Vec6 {
         let c = self.coriolis_force(nu);
         let d = self.damping(nu);
-        let g = self.restoring_at_rotated(position[2], &r);
+        let g = self.restoring_at_rotated(position[2], r);
         let mut rhs = [0.0; 6];
         for i in 0..6 {
             rhs[i] = tau[i] - c[i] - d[i] * nu[i] - g[i];
         }
         if self.hull_active() {
-            let (mu, l, t) = (self.munk_correction(nu), self.lift_damping(nu), self.tether_rotated(&r, nu));
+            let (mu, l, t) = (self.munk_correction(nu), self.lift_damping(nu), self.tether_rotated(r, nu));
             for i in 0..6 {
                 rhs[i] += mu[i] + l[i] + t[i];
             }
@@ -683,15 +688,13 @@ impl RigidBody {
     /// neutrally buoyant body with its CG at the CB is carried along without slip.
     pub fn acceleration_in(&self, position: &Vec3, q: &Quat, nu: &Vec6, tau: &Vec6, current: &TankCurrent) -> Vec6 {
         let r = quat_rotation(q);
-        let vc = rotate_back(&r, current.velocity(position));
+        let (water, g) = current.velocity_and_gradient(position);
+        let vc = rotate_back(&r, water);
         let nu_r = [nu[0] - vc[0], nu[1] - vc[1], nu[2] - vc[2], nu[3], nu[4], nu[5]];
         let over_ground = rotate(&r, [nu[0], nu[1], nu[2]]);
-        let g = current.gradient(position);
-        let a = rotate_back(
-            &r,
-            [0, 1, 2].map(|i| g[i][0] * over_ground[0] + g[i][1] * over_ground[1] + g[i][2] * over_ground[2]),
-        );
-        let mut rhs = self.rhs(position, q, &nu_r, tau);
+        // G is a 3 × 3 matrix like R: the water's acceleration along the path is G ẋ.
+        let a = rotate_back(&r, rotate(&g, over_ground));
+        let mut rhs = self.rhs_rotated(position, &r, &nu_r, tau);
         let m = self.m_rb[0][0];
         let lag = cross(self.r_g, a);
         for i in 0..3 {

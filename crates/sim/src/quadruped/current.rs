@@ -181,11 +181,17 @@ impl TankCurrent {
         (fy * fz, [0.0, -p[1].signum() * dfy * fz, fy * dfz])
     }
 
+    /// The shear-tilted free stream `c(t) + [γy, 0, 0]` at tank point `p`, before the walls.
+    #[inline]
+    fn stream_at(&self, p: &Vec3) -> Vec3 {
+        let c = self.free_stream_now();
+        [c[0] + self.p.shear * p[1], c[1], c[2]]
+    }
+
     /// The water velocity V_c at tank point `p` (m/s, tank frame).
     pub fn velocity(&self, p: &Vec3) -> Vec3 {
         let (s, _) = self.profile(p);
-        let c = self.free_stream_now();
-        [s * (c[0] + self.p.shear * p[1]), s * c[1], s * c[2]]
+        self.stream_at(p).map(|w| s * w)
     }
 
     /// The change of the water velocity at `p` when the free stream changes by `dc`.
@@ -194,11 +200,11 @@ impl TankCurrent {
         [s * dc[0], s * dc[1], s * dc[2]]
     }
 
-    /// The velocity gradient `G_ij = ∂V_i/∂x_j` at tank point `p` (1/s).
-    pub fn gradient(&self, p: &Vec3) -> Mat3 {
+    /// The water velocity V_c at tank point `p` (m/s) and its gradient `G_ij = ∂V_i/∂x_j`
+    /// (1/s), from one evaluation of the boundary layers.
+    pub fn velocity_and_gradient(&self, p: &Vec3) -> (Vec3, Mat3) {
         let (s, ds) = self.profile(p);
-        let c = self.free_stream_now();
-        let w = [c[0] + self.p.shear * p[1], c[1], c[2]];
+        let w = self.stream_at(p);
         let mut g = [[0.0; 3]; 3];
         for i in 0..3 {
             for j in 0..3 {
@@ -206,7 +212,7 @@ impl TankCurrent {
             }
         }
         g[0][1] += s * self.p.shear;
-        g
+        (w.map(|x| s * x), g)
     }
 }
 
@@ -247,7 +253,8 @@ mod tests {
         let c = field(steady([0.04, -0.01, 0.005], 0.03, 0.25));
         let h = 1e-6;
         for p in [[1.0, 0.6, -0.9], [2.0, -0.55, -0.85], [0.5, 0.2, -0.4], [3.0, -0.7, -0.3]] {
-            let g = c.gradient(&p);
+            let (v, g) = c.velocity_and_gradient(&p);
+            assert_eq!(v, c.velocity(&p));
             for j in 0..3 {
                 let (mut a, mut b) = (p, p);
                 a[j] += h;
