@@ -93,7 +93,7 @@ fn gait_and_params(a: &AnimateArgs) -> Result<(GaitPrimitive, TowingTankParams)>
     }
 }
 
-/// Every `stride`-th control step, for `steps` steps.
+/// How many control steps apart the frames are at `fps` frames per second.
 fn stride(control_hz: f64, fps: f64) -> Result<usize> {
     if fps > control_hz {
         bail!("--fps {fps} is above the control rate ({control_hz} Hz): there are no frames in between");

@@ -7,7 +7,7 @@
 //! is half the web's width times each strip's fold state φ (1 spread, `folding.factor`
 //! folded), so folding shows as the band narrowing.
 
-use super::scene::{Rgb, Scene, Shape, View};
+use super::scene::{Rgb, Scene, Shape, View, MARGIN};
 use crate::kinematics::LimbPose;
 use crate::params::TowingTankParams;
 
@@ -56,7 +56,7 @@ pub fn limb_box(p: &TowingTankParams) -> ([f64; 2], [f64; 2]) {
 /// The view of a `width × height` picture of the limb of `p`.
 pub fn limb_view(p: &TowingTankParams, width: u32, height: u32) -> View {
     let (lo, hi) = limb_box(p);
-    View::fit(lo, hi, width, height, 6.0)
+    View::fit(lo, hi, width, height, MARGIN)
 }
 
 /// The side view of frame `f` of the limb of `p`, `width × height` pixels.

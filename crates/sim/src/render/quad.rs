@@ -8,7 +8,7 @@
 //! plane through the hip, carried into the tank frame by the body's attitude.
 
 use super::limb::palette;
-use super::scene::{Point, Rgb, Scene, Shape, View};
+use super::scene::{Point, Rgb, Scene, Shape, View, MARGIN};
 use crate::kinematics::LimbPose;
 use crate::params::TowingTankParams;
 use crate::quadruped::body::{quat_from_euler, quat_rotation, rotate, Vec3};
@@ -82,14 +82,14 @@ pub fn quad_box(body: &QuadrupedParams, how: Projection) -> ([f64; 2], [f64; 2])
 /// without spare rows.
 pub fn fitted_height(body: &QuadrupedParams, how: Projection, width: u32) -> u32 {
     let (lo, hi) = quad_box(body, how);
-    let inner = (f64::from(width) - 12.0) * (hi[1] - lo[1]) / (hi[0] - lo[0]);
-    (inner + 12.0).ceil() as u32
+    let inner = (f64::from(width) - 2.0 * MARGIN) * (hi[1] - lo[1]) / (hi[0] - lo[0]);
+    (inner + 2.0 * MARGIN).ceil() as u32
 }
 
 /// The view of a `width × height` picture of the tank of `body`.
 pub fn quad_view(body: &QuadrupedParams, how: Projection, width: u32, height: u32) -> View {
     let (lo, hi) = quad_box(body, how);
-    View::fit(lo, hi, width, height, 6.0)
+    View::fit(lo, hi, width, height, MARGIN)
 }
 
 /// Tank-frame positions of the hip, knee and shank tip of every limb in frame `f`.

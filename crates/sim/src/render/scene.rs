@@ -72,6 +72,9 @@ pub enum Shape {
     },
 }
 
+/// The margin (px) the pictures of the rigs leave around their world box.
+pub const MARGIN: f64 = 6.0;
+
 /// Maps world coordinates onto a `width × height` pixel grid, the second coordinate up.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct View {

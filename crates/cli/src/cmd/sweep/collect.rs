@@ -61,37 +61,35 @@ pub fn collect(sweep: &Sweep, rollouts: usize, seed: u64) -> Result<(Vec<Row>, S
             Ok((v.index, report.reward_mean, report.cost_mean, limit))
         })
         .collect::<Result<Vec<_>>>()?;
-    let mut by_setting: BTreeMap<String, Seeds> = BTreeMap::new();
-    for v in &sweep.variants {
-        by_setting.entry(v.setting()).or_default().unfinished += 1;
+    // Each variant's setting once; the table keeps the manifest's order of settings.
+    let settings: Vec<String> = sweep.variants.iter().map(|v| v.setting()).collect();
+    let mut by_setting: BTreeMap<&str, Seeds> = BTreeMap::new();
+    let mut order: Vec<&str> = Vec::new();
+    for s in &settings {
+        if !by_setting.contains_key(s.as_str()) {
+            order.push(s);
+        }
+        by_setting.entry(s).or_default().unfinished += 1;
     }
     for (index, reward, cost, limit) in evals {
-        let v = &sweep.variants[index];
-        let e = by_setting.get_mut(&v.setting()).expect("every setting was entered");
-        e.seeds.push(v.seed);
+        let e = by_setting.get_mut(settings[index].as_str()).expect("every setting was entered");
+        e.seeds.push(sweep.variants[index].seed);
         e.rewards.push(reward);
         e.costs.push(cost);
         e.limit = limit;
         e.unfinished -= 1;
     }
-    // Keep the manifest's order of settings.
-    let mut order: Vec<String> = Vec::new();
-    for v in &sweep.variants {
-        if !order.contains(&v.setting()) {
-            order.push(v.setting());
-        }
-    }
     let rows: Vec<Row> = order
         .into_iter()
         .map(|setting| {
-            let e = by_setting.remove(&setting).expect("entered above");
+            let e = by_setting.remove(setting).expect("entered above");
             let violating = if e.costs.is_empty() {
                 f64::NAN
             } else {
                 e.costs.iter().filter(|c| **c > e.limit).count() as f64 / e.costs.len() as f64
             };
             Row {
-                setting,
+                setting: setting.to_string(),
                 seeds: e.seeds,
                 unfinished: e.unfinished,
                 reward: summary(&e.rewards),
