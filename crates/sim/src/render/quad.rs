@@ -54,11 +54,12 @@ fn hull(mut pts: Vec<Point>) -> Vec<Point> {
     }
     let cross = |o: Point, a: Point, b: Point| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
     let mut out: Vec<Point> = Vec::new();
-    for pass in 0..2 {
+    // The lower hull left to right, then the upper hull right to left.
+    let n = pts.len();
+    for upper in [false, true] {
         let start = out.len();
-        let iter: Box<dyn Iterator<Item = &Point>> =
-            if pass == 0 { Box::new(pts.iter()) } else { Box::new(pts.iter().rev()) };
-        for &p in iter {
+        for k in 0..n {
+            let p = pts[if upper { n - 1 - k } else { k }];
             while out.len() >= start + 2 && cross(out[out.len() - 2], out[out.len() - 1], p) <= 0.0 {
                 out.pop();
             }

@@ -324,7 +324,7 @@ impl Sweep {
                     shown: Vec::new(),
                 };
                 for ((key, values), &i) in axes.iter().zip(&pick) {
-                    v.set(key, &values[i], &at)?;
+                    v.set(key, &values[i], &at);
                 }
                 let index = variants.len();
                 let variant = v
@@ -403,7 +403,7 @@ struct Draft {
 }
 
 impl Draft {
-    fn set(&mut self, key: &str, value: &AxisValue, at: &impl Fn(&Path) -> PathBuf) -> Result<()> {
+    fn set(&mut self, key: &str, value: &AxisValue, at: &impl Fn(&Path) -> PathBuf) {
         match (key, value) {
             ("seed", AxisValue::Seed(n)) => self.seed = *n,
             ("preset", AxisValue::Text(s)) => {
@@ -424,7 +424,6 @@ impl Draft {
             }
             _ => unreachable!("axes_of types every value by its key"),
         }
-        Ok(())
     }
 
     #[allow(clippy::too_many_arguments)]
