@@ -254,15 +254,10 @@ pub fn follow(
 
 fn save_log(sweep: &Sweep, client: &RayClient, s: &Submission) {
     match client.logs(&s.submission_id) {
-        Ok(text) => {
-            let path = sweep.log(s.index);
-            let _ = crate::output::ensure_dir(path.parent().unwrap_or(Path::new(".")));
-            let header = format!("--- Ray job {} ---\n", s.submission_id);
-            let mut old = std::fs::read_to_string(&path).unwrap_or_default();
-            old.push_str(&header);
-            old.push_str(&text);
-            let _ = safeswim_core::io::write_atomic(&path, old.as_bytes());
-        }
+        Ok(text) => super::task::append_log(
+            &sweep.log(s.index),
+            &format!("--- Ray job {} ---\n{}", s.submission_id, text.trim_end()),
+        ),
         Err(e) => tracing::warn!("no log for {}: {e:#}", s.submission_id),
     }
 }

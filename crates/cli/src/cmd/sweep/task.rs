@@ -56,8 +56,8 @@ pub fn train_variant(
     }
 }
 
-/// Appends a line to a task log (best effort: the lease keeps the error too).
-fn append_log(path: &std::path::Path, line: &str) {
+/// Appends a line to a variant's task log (best effort: the lease keeps any error too).
+pub fn append_log(path: &std::path::Path, line: &str) {
     let _ = crate::output::ensure_dir(path.parent().unwrap_or(std::path::Path::new(".")));
     if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(path) {
         let _ = writeln!(f, "{line}");
