@@ -34,6 +34,7 @@
 
 pub mod chain;
 pub mod cost;
+pub mod cycle;
 pub mod decimate;
 pub mod demo;
 pub mod env;

@@ -3,13 +3,14 @@
 //! The learner computes the cost after the episode ([`crate::spectrum`] over the whole episode's
 //! `Fz`, then [`crate::cost`]). An environment that must hand out a cost at every step (the
 //! Gymnasium and Safety-Gymnasium interface) cannot wait for the episode's end, so
-//! [`OnlineCycleCost`] estimates `H` from the `Fz` seen so far:
+//! [`OnlineCycleCost`] estimates `H` from the `Fz` and the joint commands seen so far:
 //!
 //! - until `warmup_steps` samples have arrived, `H` is the configured fallback (the phase clock's
 //!   period, as the trainer's fallback);
-//! - from then on, every `update_every` steps it runs the same DFT detector
-//!   ([`CycleDetector`], same settings) over the last `window` samples (or all of them while
-//!   fewer have arrived) and keeps the estimate; when detection fails it holds the last good `H`;
+//! - from then on, every `update_every` steps it runs the same detector as the trainer
+//!   ([`GaitCycleDetector`], same settings: commands first, then the lift) over the last
+//!   `window` steps (or all of them while fewer have arrived) and keeps the estimate; when
+//!   detection fails it holds the last good `H`;
 //! - the cost of step `t` is `|Fz_t + Fz_{t−⌊H_t/2⌋}|` with the `H_t` in force at `t`, and
 //!   `|Fz_t|` while `t < ⌊H_t/2⌋`: the zero-padded start the trainer uses.
 //!
@@ -25,14 +26,17 @@
 //! use safeswim_core::online_cycle::{OnlineCycleConfig, OnlineCycleCost};
 //! let mut online = OnlineCycleCost::new(OnlineCycleConfig::default()).unwrap();
 //! for t in 0..360 {
-//!     let fz = (2.0 * std::f64::consts::PI * 0.45 * t as f64 / 20.0).sin();
-//!     online.push(fz);
+//!     let phase = 2.0 * std::f64::consts::PI * 0.45 * t as f64 / 20.0;
+//!     let command = safeswim_core::JointPair::new(1.5 + 0.5 * phase.sin(), 3.0 + 0.4 * phase.cos());
+//!     online.push(phase.sin(), command);
 //! }
 //! assert_eq!(online.period_steps(), 44); // ⌊20 / 0.45⌋, as the episode-level detection gives
 //! assert!(online.detected());
 //! ```
 
-use crate::spectrum::{CycleDetectionConfig, CycleDetector, SpectrumError, MIN_SAMPLES};
+use crate::cycle::GaitCycleDetector;
+use crate::joint::JointPair;
+use crate::spectrum::{CycleDetectionConfig, SpectrumError, MIN_SAMPLES};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the online estimator.
@@ -94,12 +98,15 @@ impl OnlineCycleConfig {
 #[derive(Debug)]
 pub struct OnlineCycleCost {
     cfg: OnlineCycleConfig,
-    detector: CycleDetector,
-    /// Ring buffer of the most recent samples; `head` is where the next one goes.
+    detector: GaitCycleDetector,
+    /// Ring buffer of the most recent lift samples and commands; `head` is where the next one
+    /// goes.
     ring: Vec<f64>,
+    commands: Vec<JointPair>,
     filled: usize,
     head: usize,
     scratch: Vec<f64>,
+    scratch_commands: Vec<JointPair>,
     steps: usize,
     period: usize,
     detected: bool,
@@ -114,8 +121,10 @@ impl OnlineCycleCost {
         let max_lag = (longest.min(1e7) as usize).max(cfg.fallback_period_steps) / 2 + 1;
         let cap = cfg.window.max(max_lag + 1);
         Ok(OnlineCycleCost {
-            detector: CycleDetector::new(cfg.detection),
+            detector: GaitCycleDetector::new(cfg.detection),
             ring: vec![0.0; cap],
+            commands: vec![JointPair::new(0.0, 0.0); cap],
+            scratch_commands: Vec::with_capacity(cfg.window),
             filled: 0,
             head: 0,
             scratch: Vec::with_capacity(cfg.window),
@@ -164,13 +173,15 @@ impl OnlineCycleCost {
         Some(self.ring[(self.head + cap - 1 - back) % cap])
     }
 
-    /// Adds the lift of the step just taken (N) and returns its cost `c_t` (N).
+    /// Adds the lift (N) and the joint command (rad) of the step just taken and returns its
+    /// cost `c_t` (N).
     ///
     /// A non-finite sample is stored as given and makes that step's cost non-finite; the
     /// detector then holds its last `H` until the sample has left the window.
-    pub fn push(&mut self, fz: f64) -> f64 {
+    pub fn push(&mut self, fz: f64, command: JointPair) -> f64 {
         let cap = self.ring.len();
         self.ring[self.head] = fz;
+        self.commands[self.head] = command;
         self.head = (self.head + 1) % cap;
         self.filled = (self.filled + 1).min(cap);
         self.steps += 1;
@@ -189,11 +200,14 @@ impl OnlineCycleCost {
     fn update(&mut self) {
         let n = self.filled.min(self.cfg.window);
         self.scratch.clear();
+        self.scratch_commands.clear();
+        let cap = self.ring.len();
         for back in (0..n).rev() {
             let v = self.past(back).expect("back < filled");
             self.scratch.push(v);
+            self.scratch_commands.push(self.commands[(self.head + cap - 1 - back) % cap]);
         }
-        if let Ok(est) = self.detector.detect(&self.scratch) {
+        if let Ok(est) = self.detector.detect(&self.scratch, &self.scratch_commands) {
             self.period = est.period_steps;
             self.detected = true;
         }
@@ -208,6 +222,12 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
     use rand_distr::{Distribution, Normal};
     use std::f64::consts::PI;
+
+    /// Joint commands of a stroke at `f0` Hz, step `t` at 20 Hz.
+    fn stroke(f0: f64, t: usize) -> JointPair {
+        let a = 2.0 * PI * f0 * t as f64 / 20.0;
+        JointPair::new(1.5 + 0.5 * a.sin(), 3.0 + 0.4 * (a + 1.0).sin())
+    }
 
     /// A steady paddling lift: fundamental, two harmonics (the second of amplitude `a2`), a bias
     /// and sensor noise.
@@ -236,14 +256,15 @@ mod tests {
             [(0.45, 0.3, 1), (0.33, 0.3, 2), (0.6, 0.3, 3), (0.52, 0.3, 4), (0.58, 2.4, 5), (0.41, 2.4, 6)]
         {
             let fz = paddling_lift(360, f0, a2, seed);
-            let mut det = CycleDetector::new(CycleDetectionConfig::default());
-            let h = det.detect(&fz).unwrap().period_steps;
+            let q: Vec<JointPair> = (0..360).map(|t| stroke(f0, t)).collect();
+            let mut det = GaitCycleDetector::new(CycleDetectionConfig::default());
+            let h = det.detect(&fz, &q).unwrap().period_steps;
             assert!((h as f64 - 20.0 / f0).abs() <= 1.0, "f0 = {f0}, a2 = {a2}: H = {h}");
             let offline = half_cycle_costs(&fz, h);
             let mut online = OnlineCycleCost::new(OnlineCycleConfig::default()).unwrap();
             let (mut hs, mut costs) = (Vec::new(), Vec::new());
-            for &x in &fz {
-                costs.push(online.push(x));
+            for (&x, &c) in fz.iter().zip(&q) {
+                costs.push(online.push(x, c));
                 hs.push(online.period_steps());
             }
             // Warm-up ends at the first step after which H stays at the episode's value.
@@ -261,7 +282,7 @@ mod tests {
         let cfg = OnlineCycleConfig { fallback_period_steps: 30, ..Default::default() };
         let mut online = OnlineCycleCost::new(cfg).unwrap();
         for t in 0..200 {
-            let c = online.push(0.25);
+            let c = online.push(0.25, JointPair::new(1.5, 3.0));
             assert_eq!(online.period_steps(), 30);
             assert!(!online.detected());
             // Zero-padded start, then twice the constant lift.
@@ -270,7 +291,7 @@ mod tests {
         }
         online.reset();
         assert_eq!(online.steps(), 0);
-        assert_eq!(online.push(-0.1), 0.1);
+        assert_eq!(online.push(-0.1, JointPair::new(1.5, 3.0)), 0.1);
     }
 
     #[test]
@@ -278,11 +299,11 @@ mod tests {
         let mut online = OnlineCycleCost::new(OnlineCycleConfig::default()).unwrap();
         let tone = |f: f64, t: usize| (2.0 * PI * f * t as f64 / 20.0).sin();
         for t in 0..300 {
-            online.push(tone(0.45, t));
+            online.push(tone(0.45, t), stroke(0.45, t));
         }
         assert_eq!(online.period_steps(), 44);
         for t in 300..900 {
-            online.push(tone(0.22, t));
+            online.push(tone(0.22, t), stroke(0.22, t));
         }
         assert_eq!(online.period_steps(), 90); // ⌊20 / 0.22⌋
     }

@@ -38,7 +38,8 @@
 use crate::gait::SinusoidalGait;
 use crate::io::write_atomic;
 use crate::joint::JointPair;
-use crate::spectrum::{CycleDetectionConfig, CycleDetector, SpectrumError};
+use crate::cycle::GaitCycleDetector;
+use crate::spectrum::{CycleDetectionConfig, CycleSignal, SpectrumError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -47,11 +48,6 @@ pub const FORMAT: &str = "safeswim-gait-primitive";
 
 /// The format version this code writes and reads.
 pub const VERSION: u32 = 1;
-
-/// Slowest command oscillation taken for a gait (Hz). The paper's gaits run at 0.3–0.6 Hz; a
-/// policy's slow set-point drift (a few tenths of a radian over an episode) would otherwise win
-/// the DFT of a short record.
-pub const MIN_GAIT_HZ: f64 = 0.2;
 
 /// One cycle of joint set-points (servo coordinates), uniformly spaced over `period_s`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -262,50 +258,36 @@ fn periodicity_error(q: &[JointPair], start: f64, period: f64) -> f64 {
     (sum / n as f64).sqrt()
 }
 
-/// Finds the steady cycle of a command trajectory sampled at `rate_hz` and returns it as a
-/// primitive.
+/// Finds the steady cycle of a command trajectory and returns it as a primitive.
 ///
-/// 1. The dominant frequency of the hip and of the knee command above [`MIN_GAIT_HZ`] (DFT,
-///    [`CycleDetector`], over the later half of the trajectory, where a policy that starts from
-///    rest has settled); the joint with the larger oscillation gives the first estimate `T₀`.
-/// 2. `T` (within ±10 % of `T₀`, in 0.1 % steps) and the cycle start `s` (in the later half)
-///    are chosen to minimise the periodicity error RMS|q(s + τ + T) − q(s + τ)| over the cycle:
-///    the cycle that repeats best, so the replayed loop closes.
-/// 3. The cycle is resampled at `⌈T · rate_hz⌉` points by linear interpolation.
+/// 1. The gait's cycle by the same rule the cost uses ([`GaitCycleDetector`] with `detection`,
+///    on the commands alone): its refined period gives the first estimate `T₀`.
+/// 2. `T` (within ±10 % of `T₀`, in 0.1 % steps) and the cycle start `s` (in the later half,
+///    where a policy that starts from rest has settled) are chosen to minimise the periodicity
+///    error RMS|q(s + τ + T) − q(s + τ)| over the cycle: the cycle that repeats best, so the
+///    replayed loop closes.
+/// 3. The cycle is resampled at `⌈T · f_s⌉` points by linear interpolation.
 pub fn extract_cycle(
     commands: &[JointPair],
-    rate_hz: f64,
+    detection: CycleDetectionConfig,
     source: impl Into<String>,
 ) -> Result<GaitPrimitive, PrimitiveError> {
     if let Some(k) = commands.iter().position(|c| !c.is_finite()) {
         return Err(PrimitiveError::NoCycle(format!("command {k} is not finite")));
     }
     let n = commands.len();
-    let tail = &commands[n / 2..];
-    let cfg = CycleDetectionConfig {
-        sample_rate_hz: rate_hz,
-        min_hz: MIN_GAIT_HZ,
-        drift_cutoff_hz: MIN_GAIT_HZ,
-        ..CycleDetectionConfig::default()
-    };
-    let mut det = CycleDetector::new(cfg);
-    let mut best: Option<(f64, f64)> = None; // (magnitude, frequency)
-    let mut last_err = None;
-    for joint in [0, 1] {
-        let x: Vec<f64> = tail.iter().map(|c| c.to_array()[joint]).collect();
-        match det.detect(&x) {
-            Ok(e) if best.is_none_or(|(m, _)| e.peak_magnitude > m) => best = Some((e.peak_magnitude, e.frequency_hz)),
-            Ok(_) => {}
-            Err(e @ (SpectrumError::NoEnergy | SpectrumError::TooShort { .. } | SpectrumError::EmptyBand { .. })) => {
-                last_err = Some(e)
-            }
-            Err(e) => return Err(PrimitiveError::NoCycle(e.to_string())),
-        }
+    let rate_hz = detection.sample_rate_hz;
+    let cycle = GaitCycleDetector::new(detection).detect(&[], commands).map_err(|e| match e {
+        SpectrumError::InvalidConfig { .. } => PrimitiveError::Invalid(e.to_string()),
+        e => PrimitiveError::NoCycle(e.to_string()),
+    })?;
+    if cycle.signal != CycleSignal::Commands {
+        return Err(PrimitiveError::NoCycle(format!(
+            "the commands oscillate by less than {} rad",
+            detection.min_command_amplitude_rad
+        )));
     }
-    let Some((_, f0)) = best else {
-        return Err(PrimitiveError::NoCycle(last_err.map(|e| e.to_string()).unwrap_or_default()));
-    };
-    let t0 = rate_hz / f0; // samples
+    let t0 = cycle.period; // samples
     let longest = 1.1 * t0;
     if (n as f64) < 2.0 * longest + 2.0 {
         return Err(PrimitiveError::NoCycle(format!(
@@ -340,6 +322,10 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
+    fn detection(rate: f64) -> CycleDetectionConfig {
+        CycleDetectionConfig { sample_rate_hz: rate, ..CycleDetectionConfig::default() }
+    }
+
     fn gait() -> SinusoidalGait {
         "amp_hip=pi/3, amp_knee=pi/4, freq_hz=0.6, phase=2.2, offset_hip=pi/2, offset_knee=pi".parse().unwrap()
     }
@@ -371,7 +357,7 @@ mod tests {
                 JointPair::new(target.hip + settle * 0.8, target.knee - settle * 0.5)
             })
             .collect();
-        let p = extract_cycle(&q, rate, "test").unwrap();
+        let p = extract_cycle(&q, detection(rate), "test").unwrap();
         assert!((p.period_s - 1.0 / 0.6).abs() < 0.002 / 0.6, "period {}", p.period_s);
         assert!(p.closure_error_rad < 5e-3, "closure {}", p.closure_error_rad);
         // Playing the primitive from its start reproduces the gait up to a constant time shift.
@@ -407,13 +393,13 @@ mod tests {
     #[test]
     fn flat_or_short_trajectories_have_no_cycle() {
         let still = vec![JointPair::new(1.0, 3.0); 360];
-        assert!(matches!(extract_cycle(&still, 20.0, "x"), Err(PrimitiveError::NoCycle(_))));
+        assert!(matches!(extract_cycle(&still, detection(20.0), "x"), Err(PrimitiveError::NoCycle(_))));
         let g = gait();
         let short: Vec<_> = (0..40).map(|k| g.angles(k as f64 / 20.0)).collect();
-        assert!(matches!(extract_cycle(&short, 20.0, "x"), Err(PrimitiveError::NoCycle(_))));
+        assert!(matches!(extract_cycle(&short, detection(20.0), "x"), Err(PrimitiveError::NoCycle(_))));
         let mut nan: Vec<_> = (0..360).map(|k| g.angles(k as f64 / 20.0)).collect();
         nan[100].hip = f64::NAN;
-        assert!(matches!(extract_cycle(&nan, 20.0, "x"), Err(PrimitiveError::NoCycle(_))));
+        assert!(matches!(extract_cycle(&nan, detection(20.0), "x"), Err(PrimitiveError::NoCycle(_))));
     }
 
     #[test]

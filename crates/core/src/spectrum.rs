@@ -1,8 +1,9 @@
-//! Paddling frequency and cycle length `H` of a force signal, by DFT.
+//! Paddling frequency and cycle length `H` of a signal, by DFT: the spectral stage of the
+//! gait's cycle.
 //!
-//! The learner estimates the gait's cycle from the episode's lift `Fz` (sampled at the control
-//! rate `f_s`) and uses it for the half-cycle cost ([`crate::cost`]) and the cycle-wise loss.
-//! [`CycleDetector::detect`] does, in order:
+//! [`crate::cycle::GaitCycleDetector`] is what the learner, the evaluation, `record-gait`, the
+//! Python envs and the rig use: it takes this module's spectral candidates and checks them in
+//! the time domain. [`CycleDetector::detect`] on its own analyses one signal and does, in order:
 //!
 //! 1. remove the mean and the least-squares straight line (sensor bias and its linear drift);
 //! 2. multiply by a Hann window, so the leakage of whatever drift is left (and of the cut at the
@@ -12,8 +13,9 @@
 //!    resolution but makes the peak easy to locate;
 //! 4. zero the bins below `drift_cutoff_hz` and pick the cycle's bin `k*` in
 //!    `[min_hz, max_hz]` by the configured [`CycleMethod`]:
-//!    - `dominant` (the paper read literally): the largest `|X_k|`;
-//!    - `fundamental` (the default): the gait's own period, read from all of the signal's
+//!    - `dominant` (the paper read literally): the largest `|X_k|`; the `periodicity` method
+//!      starts from it;
+//!    - `fundamental`: the signal's own period, read from all of the signal's
 //!      lines. A paddle's lift often peaks at the stroke's second harmonic (two lift pulses per
 //!      stroke), so the dominant line can be `m·f` rather than `f`. A *line* is a local maximum
 //!      of `|X|` at least `min_line_fraction` × the dominant peak and `min_line_snr` × the
@@ -55,25 +57,58 @@ pub const MIN_SAMPLES: usize = 8;
 /// Smallest cycle length [`cycle_length`] returns (steps): a half cycle needs at least one step.
 pub const MIN_PERIOD_STEPS: usize = 2;
 
-/// Which spectral peak names the gait's cycle; see the [module docs](self).
+/// How the gait's cycle is chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CycleMethod {
-    /// The dominant line's lowest sub-multiple that every significant line needs (the gait's
-    /// own period even where the lift's second harmonic is the strongest line).
+    /// Spectral candidates checked in the time domain on the joint commands (or the lift):
+    /// the shortest period at which the record repeats nearly as well as at any candidate
+    /// ([`crate::cycle`]). [`CycleDetector`] alone gives only its spectral stage, the dominant
+    /// line.
     #[default]
+    Periodicity,
+    /// The dominant line's lowest sub-multiple that every significant line of the lift needs
+    /// (the lift's own period even where its second harmonic is the strongest line); spectral
+    /// only, so a weak line of stroke-to-stroke variation can lock it onto a multiple of the
+    /// stroke.
     Fundamental,
-    /// The single largest spectral line, as the paper states its detector.
+    /// The single largest spectral line of the lift, as the paper states its detector.
     Dominant,
+}
+
+/// Which record the `periodicity` method reads the cycle from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CycleSignal {
+    /// The commanded joint set-points, the gait itself, when they oscillate (by at least
+    /// `min_command_amplitude_rad`); the lift otherwise.
+    #[default]
+    Commands,
+    /// The filtered lift `Fz` alone.
+    Lift,
 }
 
 /// Settings of the cycle search. Defaults search the paper's band for the fundamental.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CycleDetectionConfig {
-    /// How the cycle's line is chosen. Default: `"fundamental"`; `"dominant"` is the paper's
-    /// largest-peak rule.
+    /// How the cycle is chosen. Default: `"periodicity"` (time-domain check of spectral
+    /// candidates, [`crate::cycle`]); `"fundamental"` is the lift-only spectral rule used
+    /// before it, `"dominant"` the paper's largest-peak rule.
     pub method: CycleMethod,
+    /// The record the `periodicity` method analyses first. Default: `"commands"`.
+    pub signal: CycleSignal,
+    /// `periodicity`: a longer candidate wins over a shorter one only when
+    /// `1 − D(short) < (1 − repeat_margin)·(1 − D(long))`, in `(0, 0.5)`. Default: `0.05`
+    /// (McLeod & Wyvill's `k = 0.95`; docs/decisions.md, "The gait's own cycle").
+    pub repeat_margin: f64,
+    /// `periodicity`: the joint commands are the primary signal when one joint's dominant
+    /// line is at least this large (rad, ≥ 0). Default: `0.01` (0.6°, seven steps of an
+    /// XM430's encoder).
+    pub min_command_amplitude_rad: f64,
+    /// Fraction of the record at its start left out of the time-domain check and the closure
+    /// error (a start from rest), in `[0, 0.75]`. Default: `0.25`.
+    pub settle_fraction: f64,
     /// Highest harmonic order the `fundamental` method considers the dominant line to be
     /// (≥ 1; 1 makes it the `dominant` rule). Default: `5`.
     pub harmonics: usize,
@@ -100,7 +135,11 @@ pub struct CycleDetectionConfig {
 impl Default for CycleDetectionConfig {
     fn default() -> Self {
         CycleDetectionConfig {
-            method: CycleMethod::Fundamental,
+            method: CycleMethod::Periodicity,
+            signal: CycleSignal::Commands,
+            repeat_margin: 0.05,
+            min_command_amplitude_rad: 0.01,
+            settle_fraction: 0.25,
             harmonics: 5,
             min_line_fraction: 0.05,
             min_line_snr: 5.0,
@@ -142,6 +181,15 @@ impl CycleDetectionConfig {
         }
         if !(self.min_line_snr >= 1.0 && self.min_line_snr.is_finite()) {
             return bad("min_line_snr", self.min_line_snr);
+        }
+        if !(self.repeat_margin > 0.0 && self.repeat_margin < 0.5) {
+            return bad("repeat_margin", self.repeat_margin);
+        }
+        if !(self.min_command_amplitude_rad >= 0.0 && self.min_command_amplitude_rad.is_finite()) {
+            return bad("min_command_amplitude_rad", self.min_command_amplitude_rad);
+        }
+        if !(0.0..=0.75).contains(&self.settle_fraction) {
+            return bad("settle_fraction", self.settle_fraction);
         }
         Ok(())
     }
@@ -191,6 +239,14 @@ pub enum SpectrumError {
         max_hz: f64,
         /// Bin width of the padded transform (Hz).
         bin_hz: f64,
+    },
+    /// The joint commands and the lift are records of different lengths.
+    #[error("{commands} joint commands for {signal} lift samples: the records must cover the same steps")]
+    LengthMismatch {
+        /// Lift samples.
+        signal: usize,
+        /// Command samples.
+        commands: usize,
     },
     /// A configuration value is out of range.
     #[error("invalid cycle-detection setting {field} = {value}")]
@@ -344,7 +400,7 @@ impl CycleDetector {
         let (offset, log_peak) = self.refine(k);
         let dominant = k as f64 + offset;
         let (frequency_hz, peak_magnitude) = match self.cfg.method {
-            CycleMethod::Dominant => (dominant * bin_hz, 2.0 * log_peak.exp() / self.window_sum),
+            CycleMethod::Dominant | CycleMethod::Periodicity => (dominant * bin_hz, 2.0 * log_peak.exp() / self.window_sum),
             CycleMethod::Fundamental => {
                 // The Hann main lobe's half-width is 2 bins of the unpadded transform.
                 let resolvable = (2 * m).div_ceil(n);
@@ -474,7 +530,7 @@ mod tests {
     }
 
     fn detect(x: &[f64]) -> Result<CycleEstimate, SpectrumError> {
-        CycleDetector::new(CycleDetectionConfig::default()).detect(x)
+        CycleDetector::new(CycleDetectionConfig { method: CycleMethod::Fundamental, ..Default::default() }).detect(x)
     }
 
     #[test]
@@ -536,7 +592,7 @@ mod tests {
         assert!((above.frequency_hz - 0.5).abs() < 2e-3, "{above:?}");
         assert_eq!(above.period_steps, 40);
         // The knob moves the line: at 10 % the 8 % fundamental is leakage again.
-        let cfg = CycleDetectionConfig { min_line_fraction: 0.10, ..Default::default() };
+        let cfg = CycleDetectionConfig { min_line_fraction: 0.10, method: CycleMethod::Fundamental, ..Default::default() };
         let strict = CycleDetector::new(cfg).detect(&two_harmonics(0.5, 0.08, 1.0)).unwrap();
         assert!((strict.frequency_hz - 1.0).abs() < 2e-3, "{strict:?}");
         // A weak fundamental in sensor noise louder than it is not a line either.
@@ -644,7 +700,7 @@ mod tests {
 
     #[test]
     fn repeated_calls_reuse_the_plan_and_buffers() {
-        let mut det = CycleDetector::new(CycleDetectionConfig::default());
+        let mut det = CycleDetector::new(CycleDetectionConfig { method: CycleMethod::Fundamental, ..Default::default() });
         let a = det.detect(&tone(360, 0.45, 1.0, 0.0)).unwrap();
         let (p_in, p_out) = (det.input.as_ptr(), det.spectrum.as_ptr());
         assert_eq!(det.fft_len(), 2880);
