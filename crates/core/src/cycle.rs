@@ -173,12 +173,14 @@ impl Record {
     }
 }
 
-/// RMS over `t ∈ [start, n − h)` of `‖q_{t+h} − q_t‖` (rad); `NaN` when that range is empty.
+/// RMS over `t ∈ [start, n − h)` of `‖q_{t+h} − q_t‖` (rad). A record too short for that
+/// range starts earlier, as late as it can; `NaN` when it does not hold `h + 1` commands.
 pub fn closure_error(commands: &[JointPair], h: usize, start: usize) -> f64 {
     let n = commands.len();
-    if h == 0 || start + h >= n {
+    if h == 0 || h >= n {
         return f64::NAN;
     }
+    let start = start.min(n - h - 1);
     let sum: f64 = (start..n - h)
         .map(|t| {
             let (a, b) = (commands[t], commands[t + h]);
@@ -268,13 +270,12 @@ impl GaitCycleDetector {
                 signal: CycleSignal::Lift,
             });
         }
-        let from_commands = if (self.cfg.signal == CycleSignal::Commands || fz.is_empty())
-            && commands.len() >= start + MIN_SAMPLES
-        {
-            self.command_line(commands, start)?
-        } else {
-            None
-        };
+        let from_commands =
+            if (self.cfg.signal == CycleSignal::Commands || fz.is_empty()) && commands.len() >= start + MIN_SAMPLES {
+                self.command_line(commands, start)?
+            } else {
+                None
+            };
         let (signal, dominant_hz) = match from_commands {
             Some(f) => {
                 self.record.fill(2, start, |c, t| commands[t].to_array()[c], n);
@@ -325,7 +326,15 @@ impl GaitCycleDetector {
         Ok(self.cycle(period, if d_h.is_finite() { d_h } else { d }, commands, signal, start, h))
     }
 
-    fn cycle(&self, period: f64, d: f64, commands: &[JointPair], signal: CycleSignal, start: usize, h: usize) -> GaitCycle {
+    fn cycle(
+        &self,
+        period: f64,
+        d: f64,
+        commands: &[JointPair],
+        signal: CycleSignal,
+        start: usize,
+        h: usize,
+    ) -> GaitCycle {
         GaitCycle {
             period_steps: h,
             period,
@@ -344,8 +353,11 @@ impl GaitCycleDetector {
             self.scratch.clear();
             self.scratch.extend(commands[start..].iter().map(|c| c.to_array()[joint]));
             match self.spectral.detect(&self.scratch) {
-                Ok(e) if best.is_none_or(|(a, _)| e.peak_magnitude > a) => best = Some((e.peak_magnitude, e.frequency_hz)),
-                Ok(_) | Err(SpectrumError::NoEnergy | SpectrumError::EmptyBand { .. } | SpectrumError::TooShort { .. }) => {}
+                Ok(e) if best.is_none_or(|(a, _)| e.peak_magnitude > a) => {
+                    best = Some((e.peak_magnitude, e.frequency_hz))
+                }
+                Ok(_)
+                | Err(SpectrumError::NoEnergy | SpectrumError::EmptyBand { .. } | SpectrumError::TooShort { .. }) => {}
                 Err(e) => return Err(e),
             }
         }
@@ -479,6 +491,8 @@ mod tests {
         let q: Vec<JointPair> = (0..10).map(|t| JointPair::new(0.1 * t as f64, 3.0)).collect();
         assert!((closure_error(&q, 3, 0) - 0.3).abs() < 1e-12);
         assert!(closure_error(&q, 10, 0).is_nan());
+        // Too late a start moves back to hold one pair.
+        assert!((closure_error(&q, 3, 8) - 0.3).abs() < 1e-12);
         assert!(closure_error(&[], 3, 0).is_nan());
     }
 

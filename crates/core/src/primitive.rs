@@ -35,10 +35,10 @@
 //! }
 //! ```
 
+use crate::cycle::GaitCycleDetector;
 use crate::gait::SinusoidalGait;
 use crate::io::write_atomic;
 use crate::joint::JointPair;
-use crate::cycle::GaitCycleDetector;
 use crate::spectrum::{CycleDetectionConfig, CycleSignal, SpectrumError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};

@@ -400,7 +400,9 @@ impl CycleDetector {
         let (offset, log_peak) = self.refine(k);
         let dominant = k as f64 + offset;
         let (frequency_hz, peak_magnitude) = match self.cfg.method {
-            CycleMethod::Dominant | CycleMethod::Periodicity => (dominant * bin_hz, 2.0 * log_peak.exp() / self.window_sum),
+            CycleMethod::Dominant | CycleMethod::Periodicity => {
+                (dominant * bin_hz, 2.0 * log_peak.exp() / self.window_sum)
+            }
             CycleMethod::Fundamental => {
                 // The Hann main lobe's half-width is 2 bins of the unpadded transform.
                 let resolvable = (2 * m).div_ceil(n);
@@ -592,7 +594,8 @@ mod tests {
         assert!((above.frequency_hz - 0.5).abs() < 2e-3, "{above:?}");
         assert_eq!(above.period_steps, 40);
         // The knob moves the line: at 10 % the 8 % fundamental is leakage again.
-        let cfg = CycleDetectionConfig { min_line_fraction: 0.10, method: CycleMethod::Fundamental, ..Default::default() };
+        let cfg =
+            CycleDetectionConfig { min_line_fraction: 0.10, method: CycleMethod::Fundamental, ..Default::default() };
         let strict = CycleDetector::new(cfg).detect(&two_harmonics(0.5, 0.08, 1.0)).unwrap();
         assert!((strict.frequency_hz - 1.0).abs() < 2e-3, "{strict:?}");
         // A weak fundamental in sensor noise louder than it is not a line either.
@@ -700,7 +703,8 @@ mod tests {
 
     #[test]
     fn repeated_calls_reuse_the_plan_and_buffers() {
-        let mut det = CycleDetector::new(CycleDetectionConfig { method: CycleMethod::Fundamental, ..Default::default() });
+        let mut det =
+            CycleDetector::new(CycleDetectionConfig { method: CycleMethod::Fundamental, ..Default::default() });
         let a = det.detect(&tone(360, 0.45, 1.0, 0.0)).unwrap();
         let (p_in, p_out) = (det.input.as_ptr(), det.spectrum.as_ptr());
         assert_eq!(det.fft_len(), 2880);

@@ -214,10 +214,11 @@ fn without_the_time_domain_check_a_subharmonic_locks() {
     let fz = with_noise(beat_lift(period, 0.2, 3.0), 2);
     let checked = h_of(CycleSignal::Lift, &fz, &[]);
     assert_h(checked, period, "periodicity on the lift");
-    let spectral = GaitCycleDetector::new(CycleDetectionConfig { method: CycleMethod::Fundamental, ..cfg(CycleSignal::Lift) })
-        .detect(&fz, &[])
-        .unwrap()
-        .period_steps;
+    let spectral =
+        GaitCycleDetector::new(CycleDetectionConfig { method: CycleMethod::Fundamental, ..cfg(CycleSignal::Lift) })
+            .detect(&fz, &[])
+            .unwrap()
+            .period_steps;
     assert!(spectral >= 3 * checked - 1, "the spectral rule should lock onto a multiple here: H = {spectral}");
 }
 

@@ -27,14 +27,38 @@ pub struct EvalRollout {
     pub average_cost: f64,
     /// Steps.
     pub steps: usize,
-    /// Detected cycle length (steps).
+    /// The rollout's cycle length `H` (steps), the gait's own cycle of this record.
     pub cycle_length: usize,
     /// Whether the cycle was detected.
     pub cycle_detected: bool,
+    /// How well the record repeats at `H`, `1 − D(H)` in `[0, 1]` (0 for the fallback).
+    #[serde(default)]
+    pub cycle_confidence: f64,
+    /// RMS of `‖q_{t+H} − q_t‖` of the joint commands over the settled part (rad; `null`
+    /// where not computable).
+    #[serde(default, with = "nan_as_null")]
+    pub closure_error_rad: f64,
     /// Average cost per step of every signal the env's data allows, by signal name (`lift`
     /// equals `average_cost`); empty for rollouts recorded before this existed.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub signal_costs: BTreeMap<String, f64>,
+}
+
+/// A float that may be `NaN`, written as JSON `null` and read back as `NaN`.
+mod nan_as_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
 }
 
 /// The average cost per step of every [`CostSignal`] computable from `lift` and `efforts`.
@@ -139,7 +163,7 @@ pub fn evaluate<E: Env>(
             LearnError::Env { step, source, .. } => LearnError::Env { episode: i as u64, step, source },
             other => other,
         })?;
-        let c = cost_model.evaluate(&trace.fz);
+        let c = cost_model.evaluate(&trace.fz, &trace.commands);
         out.push(EvalRollout {
             env_seed,
             episode_reward: trace.episode_reward,
@@ -147,6 +171,8 @@ pub fn evaluate<E: Env>(
             steps: trace.fz.len(),
             cycle_length: c.period_steps,
             cycle_detected: c.detected,
+            cycle_confidence: c.confidence,
+            closure_error_rad: c.closure_error_rad,
             signal_costs: signal_averages(&c, &trace.efforts),
         });
     }

@@ -26,9 +26,20 @@ pub struct EpisodeLog {
     pub ep_len: usize,
     /// λ used by this episode's update (0 unless Lagrangian) (`Metrics/LagrangeMultiplier`).
     pub lagrange_multiplier: f64,
-    /// Detected cycle length `H` (steps) (`Metrics/CycleLength`).
+    /// Cycle length `H` the episode's cost used: the run's accepted one (steps)
+    /// (`Metrics/CycleLength`).
     pub cycle_length: usize,
-    /// Cycle frequency of Fz (Hz) (`Metrics/CycleFrequency`).
+    /// The episode's own estimate of `H` before the run's tracker judged it (steps)
+    /// (`Metrics/CycleLengthRaw`).
+    #[serde(default)]
+    pub raw_cycle_length: usize,
+    /// How well the record repeats at `H`, `1 − D(H)` (`Metrics/CycleConfidence`).
+    #[serde(default)]
+    pub cycle_confidence: f64,
+    /// RMS of `‖q_{t+H} − q_t‖` of the joint commands, rad (`Metrics/CycleClosure`).
+    #[serde(default)]
+    pub cycle_closure_rad: f64,
+    /// Cycle frequency `f_s / P` (Hz) (`Metrics/CycleFrequency`).
     pub cycle_frequency_hz: f64,
     /// Whether the cycle was detected rather than the fallback (`Metrics/CycleDetected`).
     pub cycle_detected: bool,
@@ -107,6 +118,9 @@ impl EpisodeLog {
             ("Metrics/CycleLength", self.cycle_length as f64),
             ("Metrics/CycleFrequency", self.cycle_frequency_hz),
             ("Metrics/CycleDetected", if self.cycle_detected { 1.0 } else { 0.0 }),
+            ("Metrics/CycleLengthRaw", self.raw_cycle_length as f64),
+            ("Metrics/CycleConfidence", self.cycle_confidence),
+            ("Metrics/CycleClosure", self.cycle_closure_rad),
             ("PID/Error", self.pid_error),
             ("Eval/EpRet", self.eval_ep_ret),
             ("Eval/EpCost", self.eval_ep_cost),

@@ -289,8 +289,14 @@ fn an_effort_constraint_on_an_env_without_effort_is_a_clear_error() {
 /// seed stream, and leaves the training it interleaves with untouched.
 #[test]
 fn periodic_evaluation_is_the_mean_action_episode_and_changes_no_training_number() {
-    let training_columns =
-        |l: &EpisodeLog| l.columns().into_iter().filter(|(k, _)| !k.starts_with("Eval/")).collect::<Vec<_>>();
+    // Bits, so that a NaN (the closure of a cycle longer than these short episodes) compares.
+    let training_columns = |l: &EpisodeLog| {
+        l.columns()
+            .into_iter()
+            .filter(|(k, _)| !k.starts_with("Eval/"))
+            .map(|(k, v)| (k, v.to_bits()))
+            .collect::<Vec<_>>()
+    };
     let quiet = PpoConfig { eval_every: 0, ..small_config(5) };
     let every_2 = PpoConfig { eval_every: 2, ..small_config(5) };
     let a = run(&mut trainer(quiet), &mut Oscillator::new(STEPS), 4);
@@ -307,7 +313,8 @@ fn periodic_evaluation_is_the_mean_action_episode_and_changes_no_training_number
                 periodic_eval_env_seed(5, k),
             )
             .unwrap();
-            let cost = CostModel::new(every_2.cycle_detection, every_2.fallback_period_steps).evaluate(&trace.fz);
+            let cost = CostModel::new(every_2.cycle_detection, every_2.fallback_period_steps)
+                .evaluate(&trace.fz, &trace.commands);
             assert_eq!(log.eval_ep_ret, trace.episode_reward, "episode {k}");
             assert_eq!(log.eval_ep_cost, cost.total());
             assert_eq!(log.eval_ep_avg_cost, cost.average());
@@ -416,7 +423,8 @@ fn training_refuses_an_env_of_another_action_scale() {
     assert!(matches!(t.run_episode(&mut Oscillator::new(STEPS)), Err(LearnError::EnvSpec(_))));
 }
 
-/// FNV-1a over the bits of every training number of the logs and of the final weights.
+/// FNV-1a over the bits of every training number of the logs (the columns of commit 0891020)
+/// and of the final weights.
 fn digest(logs: &[EpisodeLog], t: &Trainer) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |x: u64| {
@@ -427,7 +435,8 @@ fn digest(logs: &[EpisodeLog], t: &Trainer) -> u64 {
     };
     for l in logs {
         for (k, v) in l.columns() {
-            if !k.starts_with("Time/") {
+            let added_since = ["Metrics/CycleLengthRaw", "Metrics/CycleConfidence", "Metrics/CycleClosure"];
+            if !k.starts_with("Time/") && !added_since.contains(&k.as_str()) {
                 eat(v.to_bits());
             }
         }
@@ -448,7 +457,10 @@ fn the_single_constraint_run_is_bit_identical_to_the_trainer_before_several_cons
     for (engine, want) in
         [(UpdateEngine::Native, 0xdd17_6914_2eba_6ef2_u64), (UpdateEngine::Burn, 0x1144_e937_d167_6549)]
     {
-        let mut t = trainer(PpoConfig { update_engine: engine, ..small_config(3) });
+        // The cycle rule of that time, and only the columns it logged.
+        let mut cfg = PpoConfig { update_engine: engine, ..small_config(3) };
+        cfg.cycle_detection.method = safeswim_core::spectrum::CycleMethod::Fundamental;
+        let mut t = trainer(cfg);
         let logs = run(&mut t, &mut Oscillator::new(STEPS), 4);
         assert_eq!(digest(&logs, &t), want, "{engine:?}");
     }

@@ -12,9 +12,11 @@ use crate::tank::{observation_bounds, tank_cost_names, tank_cost_signal, TankCon
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
+use safeswim_core::cycle::GaitCycleDetector;
 use safeswim_core::online_cycle::OnlineCycleConfig;
 use safeswim_core::overrides::{apply, Override};
-use safeswim_core::spectrum::{CycleDetectionConfig, CycleDetector, CycleMethod};
+use safeswim_core::spectrum::{CycleDetectionConfig, CycleMethod};
+use safeswim_core::JointPair;
 use safeswim_sim::{QuadrupedParams, TowingTankParams};
 
 fn value_err(e: impl ToString) -> PyErr {
@@ -415,29 +417,41 @@ impl PyQuadruped {
     }
 }
 
-/// The episode-level cycle and costs the trainer computes after an episode (DFT over the whole
-/// `fz`, fallback `fallback_period_steps` when nothing oscillates): `(H, detected, costs)`.
-/// `method` is `"fundamental"` (default) or `"dominant"`.
+/// The episode-level cycle and costs the trainer computes after an episode (the gait's cycle of
+/// the joint `commands`, `(hip, knee)` pairs of the same steps, or of `fz` alone when none are
+/// given; fallback `fallback_period_steps` when nothing oscillates): `(H, detected, costs)`.
+/// `method` is `"periodicity"` (default), `"fundamental"` or `"dominant"`.
 #[pyfunction]
-#[pyo3(signature = (fz, fallback_period_steps=40, sample_rate_hz=20.0, method="fundamental"))]
+#[pyo3(signature = (fz, commands=None, fallback_period_steps=40, sample_rate_hz=20.0, method="periodicity"))]
 fn episode_cost(
     fz: Vec<f64>,
+    commands: Option<Vec<[f64; 2]>>,
     fallback_period_steps: usize,
     sample_rate_hz: f64,
     method: &str,
 ) -> PyResult<(usize, bool, Vec<f64>)> {
     let method = match method {
+        "periodicity" => CycleMethod::Periodicity,
         "fundamental" => CycleMethod::Fundamental,
         "dominant" => CycleMethod::Dominant,
         other => {
             return Err(PyValueError::new_err(format!(
-                "unknown cycle method {other:?}: expected \"fundamental\" or \"dominant\""
+                "unknown cycle method {other:?}: expected \"periodicity\", \"fundamental\" or \"dominant\""
             )))
         }
     };
+    let commands: Vec<JointPair> =
+        commands.unwrap_or_default().into_iter().map(|[h, k]| JointPair::new(h, k)).collect();
+    if !commands.is_empty() && commands.len() != fz.len() {
+        return Err(PyValueError::new_err(format!(
+            "{} commands for {} lift samples: give one (hip, knee) pair per step",
+            commands.len(),
+            fz.len()
+        )));
+    }
     let cfg = CycleDetectionConfig { sample_rate_hz, method, ..CycleDetectionConfig::default() };
-    let (h, detected) = match CycleDetector::new(cfg).detect(&fz) {
-        Ok(est) => (est.period_steps, true),
+    let (h, detected) = match GaitCycleDetector::new(cfg).detect(&fz, &commands) {
+        Ok(c) => (c.period_steps, true),
         Err(_) => (fallback_period_steps.max(2), false),
     };
     Ok((h, detected, safeswim_core::cost::half_cycle_costs(&fz, h)))

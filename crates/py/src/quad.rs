@@ -236,7 +236,9 @@ impl QuadCore {
                 self.steps += 1;
                 self.trail.push([s.state.eta[0], s.state.eta[1], s.state.eta[2]]);
                 self.force = [s.propulsor.fx, s.propulsor.fz];
-                let costs = [self.cost.push(s.propulsor.fz), s.pitch_excursion(), s.surface_contact()];
+                // P1's set-points carry the gait's cycle (every limb plays the same stroke).
+                let costs =
+                    [self.cost.push(s.propulsor.fz, self.setpoints[0]), s.pitch_excursion(), s.surface_contact()];
                 let angles = s.joints.map(|j| j.angle);
                 let rates = s.joints.map(|j| j.velocity);
                 self.obs = compose(&s.state.eta, &s.state.nu, &angles, &rates);

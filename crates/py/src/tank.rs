@@ -149,7 +149,7 @@ impl TankCore {
         }
         match self.env.step(Action::new(action[0], action[1])) {
             Ok(s) => {
-                let lift = self.cost.push(s.filtered.fz);
+                let lift = self.cost.push(s.filtered.fz, s.command);
                 // The simulator always knows its effort. `of_effort` has no value only for the
                 // lift, which needs the cycle: that one is the online estimate.
                 let effort = s.effort.unwrap_or_default();

@@ -14,7 +14,7 @@ def test_online_cost_agrees_with_episode_cost_on_a_steady_sinusoidal_gait():
     amp_h, amp_k = np.pi / 4, np.pi / 6
     hip0, knee0 = np.pi / 2, np.pi
     prev = np.array([hip0, knee0])
-    fz, costs, hs = [], [], []
+    fz, commands, costs, hs = [], [], [], []
     for t in range(360):
         s = 2 * np.pi * f * (t + 1) / fs
         target = np.array([hip0 + amp_h * np.sin(s), knee0 + amp_k * np.sin(s - 1.0)])
@@ -22,13 +22,16 @@ def test_online_cost_agrees_with_episode_cost_on_a_steady_sinusoidal_gait():
         prev = prev + a * max_step
         _, _, _, _, info = env.step(a)
         fz.append(info["fz"])
+        commands.append(info["command"])
         costs.append(info["cost"])
         hs.append(info["cycle_steps"])
-    h, detected, offline = episode_cost(fz)
+    h, detected, offline = episode_cost(fz, commands)
     assert detected
-    # The fundamental detector finds the gait's own period, whether the lift's strongest line is
-    # the fundamental or the second harmonic (the web lifts on both strokes).
+    # The gait's cycle is the sinusoid's own period, whatever the lift's strongest line is (the
+    # web lifts on both strokes); so is the lift-only fundamental rule's here.
     assert abs(h - fs / f) <= 1, h
+    h_fund, _, _ = episode_cost(fz, method="fundamental")
+    assert abs(h_fund - fs / f) <= 1, h_fund
     # The paper's largest-peak rule finds the period or half of it.
     h_dom, _, _ = episode_cost(fz, method="dominant")
     assert min(abs(h_dom - fs / f), abs(h_dom - fs / (2 * f))) <= 1, h_dom

@@ -9,8 +9,9 @@
 use crate::params::TowingTankParams;
 use crate::towing_tank::TowingTank;
 use safeswim_core::cost::average_cost;
+use safeswim_core::cycle::GaitCycleDetector;
 use safeswim_core::gait::SinusoidalGait;
-use safeswim_core::spectrum::{cycle_length, CycleDetectionConfig, CycleDetector};
+use safeswim_core::spectrum::{cycle_length, CycleDetectionConfig};
 use safeswim_core::{Action, Env, EnvError, JointEffort, JointPair, Wrench, ACT_DIM, OBS_DIM};
 
 /// Everything recorded while a gait ran, one entry per control step.
@@ -80,8 +81,13 @@ pub struct GaitMetrics {
     pub average_cost: f64,
     /// Cycle length H (control steps) used for the cost.
     pub period_steps: usize,
-    /// Cycle frequency of Fz (Hz, [`safeswim_core::spectrum`]), or the gait frequency when Fz had no clear peak.
+    /// Cycle frequency (Hz, [`safeswim_core::cycle`]), or the gait frequency when nothing
+    /// oscillated.
     pub frequency_hz: f64,
+    /// How well the record repeats at `H`, `1 − D(H)` (0 for the fallback).
+    pub cycle_confidence: f64,
+    /// RMS of `‖q_{t+H} − q_t‖` of the joint commands (rad).
+    pub closure_error_rad: f64,
     /// Undiscounted sum of rewards.
     pub episode_reward: f64,
 }
@@ -164,18 +170,24 @@ impl GaitRecord {
         EffortSummary::of(&self.efforts)
     }
 
-    /// Metrics of the run. The cycle length comes from the DFT of the filtered Fz, as the
-    /// learner computes it; `fallback_hz` (the gait frequency) is used when Fz has no peak.
+    /// Metrics of the run. The cycle length is the gait's cycle of the joint commands and the
+    /// filtered Fz, as the learner computes it; `fallback_hz` (the gait frequency) is used when
+    /// neither oscillates.
     pub fn metrics(&self, control_rate_hz: f64, fallback_hz: f64) -> GaitMetrics {
         let fz: Vec<f64> = self.filtered.iter().map(|w| w.fz).collect();
         let mean_thrust = mean(self.filtered.iter().map(|w| w.fx));
         let mean_lift = mean(fz.iter().copied());
         let lift_variance = mean(fz.iter().map(|z| (z - mean_lift).powi(2)));
         let cfg = CycleDetectionConfig { sample_rate_hz: control_rate_hz, ..CycleDetectionConfig::default() };
-        let (frequency_hz, period_steps) = match CycleDetector::new(cfg).detect(&fz) {
-            Ok(est) => (est.frequency_hz, est.period_steps),
-            Err(_) => (fallback_hz, cycle_length(control_rate_hz, fallback_hz)),
-        };
+        let (frequency_hz, period_steps, cycle_confidence, closure_error_rad) =
+            match GaitCycleDetector::new(cfg).detect(&fz, &self.command) {
+                Ok(c) => (c.frequency_hz, c.period_steps, c.confidence, c.closure_error_rad),
+                Err(_) => {
+                    let h = cycle_length(control_rate_hz, fallback_hz);
+                    let start = (fz.len() as f64 * cfg.settle_fraction) as usize;
+                    (fallback_hz, h, 0.0, safeswim_core::cycle::closure_error(&self.command, h, start))
+                }
+            };
         let average_cost = average_cost(&fz, period_steps);
         GaitMetrics {
             mean_thrust,
@@ -184,6 +196,8 @@ impl GaitRecord {
             average_cost,
             period_steps,
             frequency_hz,
+            cycle_confidence,
+            closure_error_rad,
             episode_reward: self.rewards.iter().sum(),
         }
     }

@@ -51,7 +51,8 @@ pub fn record_run(run_dir: &Path, seed: u64) -> Result<GaitPrimitive> {
     let mut runner = model.runner()?;
     let trace = inference_episode(&mut runner, &mut env, eval_env_seed(seed, 0)).context("recording episode")?;
     let source = format!("{} seed {} ({})", info.algo, info.seed, run_dir.display());
-    extract_cycle(&trace.commands, params.timing.control_rate_hz as f64, source)
+    let detection = dir.read_config()?.cycle_detection;
+    extract_cycle(&trace.commands, detection, source)
         .with_context(|| format!("the policy of {} does not settle into a cycle", run_dir.display()))
 }
 

@@ -5,7 +5,7 @@
 //! truncated episode. Forces are the Kalman-filtered, decimated wrench of each step — exactly what
 //! the rig's learner would have — and the simulator's true forces are never stored.
 
-use safeswim_core::{JointEffort, Step, ACT_DIM, OBS_DIM};
+use safeswim_core::{JointEffort, JointPair, Step, ACT_DIM, OBS_DIM};
 
 /// The record of one episode.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -19,6 +19,8 @@ pub struct RolloutBuffer {
     pub rewards: Vec<f64>,
     /// `T` filtered lift values `Fz` (N), the input of cycle detection and of the cost.
     pub fz: Vec<f64>,
+    /// `T` joint set-points the env commanded (rad): the gait, the primary input of the cycle.
+    pub commands: Vec<JointPair>,
     /// `T` motor efforts, where the env reports them: the input of the actuator-load costs.
     pub efforts: Vec<Option<JointEffort>>,
     /// Whether the episode ended by termination (not by the time limit) after its last step.
@@ -33,6 +35,7 @@ impl RolloutBuffer {
             actions: Vec::with_capacity(steps),
             rewards: Vec::with_capacity(steps),
             fz: Vec::with_capacity(steps),
+            commands: Vec::with_capacity(steps),
             efforts: Vec::with_capacity(steps),
             terminated: false,
         }
@@ -44,6 +47,7 @@ impl RolloutBuffer {
         self.actions.clear();
         self.rewards.clear();
         self.fz.clear();
+        self.commands.clear();
         self.efforts.clear();
         self.terminated = false;
         self.observations.push(first);
@@ -54,6 +58,7 @@ impl RolloutBuffer {
         self.actions.push(action);
         self.rewards.push(step.reward);
         self.fz.push(step.filtered.fz);
+        self.commands.push(step.command);
         self.efforts.push(step.effort);
         self.observations.push(step.observation.to_array());
         self.terminated = step.terminated;

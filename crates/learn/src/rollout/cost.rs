@@ -1,9 +1,10 @@
 //! The episode's cycle and the per-step lift cost, computed after the episode as on the rig.
 //!
-//! The cycle frequency `f*` of the episode's filtered `Fz` (its fundamental by default) gives
-//! the cycle length `H = ⌊f_s/f*⌋` ([`safeswim_core::spectrum`]), and
-//! `c_t = |Fz_t + Fz_{t−⌊H/2⌋}|`
-//! ([`safeswim_core::cost`], zero-padded before the first half cycle).
+//! The gait's cycle of the episode (its joint commands, checked against the lift's spectrum;
+//! [`safeswim_core::cycle`]) gives the cycle length `H`, and `c_t = |Fz_t + Fz_{t−⌊H/2⌋}|`
+//! ([`safeswim_core::cost`], zero-padded before the first half cycle). A training run keeps a
+//! [`CycleTracker`] so that its `H` does not jump to a multiple of the stroke without clear
+//! evidence; evaluations judge each rollout on its own.
 //!
 //! When no cycle can be detected (a limb standing still, an episode too short), the learner
 //! still needs a cost: it falls back to `fallback_period_steps` (the demonstrations' gait
@@ -12,18 +13,27 @@
 
 use crate::constraint::{Constraint, CostSignal};
 use safeswim_core::cost::half_cycle_costs;
-use safeswim_core::spectrum::{CycleDetectionConfig, CycleDetector};
-use safeswim_core::JointEffort;
+use safeswim_core::cycle::{CycleTracker, GaitCycle, GaitCycleDetector};
+use safeswim_core::spectrum::CycleDetectionConfig;
+use safeswim_core::{JointEffort, JointPair};
 
 /// Cycle and cost of one episode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeCost {
-    /// Cycle length `H` used (steps).
+    /// Cycle length `H` used (steps): the accepted one in training.
     pub period_steps: usize,
+    /// The episode's own estimate of `H` before the run's tracker judged it (steps); equals
+    /// `period_steps` outside training and for the fallback.
+    pub raw_period_steps: usize,
     /// Cycle frequency `f*` (Hz); `NaN`-free: the fallback's frequency when not detected.
     pub frequency_hz: f64,
-    /// Whether `H` came from the spectrum (`false`: the fallback was used).
+    /// Whether `H` came from the record (`false`: the fallback was used).
     pub detected: bool,
+    /// `1 − D(H)` of the record's periodicity at `H` ([`GaitCycle::confidence`]); 0 for the
+    /// fallback.
+    pub confidence: f64,
+    /// RMS of `‖q_{t+H} − q_t‖` of the joint commands (rad); `NaN` without commands.
+    pub closure_error_rad: f64,
     /// `c_t` for every step (N).
     pub costs: Vec<f64>,
 }
@@ -40,10 +50,10 @@ impl EpisodeCost {
     }
 }
 
-/// Detects the cycle of `fz` and computes its costs.
+/// Detects the cycle of an episode and computes its costs.
 #[derive(Debug)]
 pub struct CostModel {
-    detector: CycleDetector,
+    detector: GaitCycleDetector,
     sample_rate_hz: f64,
     fallback_period_steps: usize,
 }
@@ -54,21 +64,52 @@ impl CostModel {
     pub fn new(cfg: CycleDetectionConfig, fallback_period_steps: usize) -> Self {
         CostModel {
             sample_rate_hz: cfg.sample_rate_hz,
-            detector: CycleDetector::new(cfg),
+            detector: GaitCycleDetector::new(cfg),
             fallback_period_steps: fallback_period_steps.max(2),
         }
     }
 
-    /// Cycle and costs of one episode's filtered lift.
-    pub fn evaluate(&mut self, fz: &[f64]) -> EpisodeCost {
-        let (period_steps, frequency_hz, detected) = match self.detector.detect(fz) {
-            Ok(est) => (est.period_steps, est.frequency_hz, true),
-            Err(_) => {
-                let h = self.fallback_period_steps;
-                (h, self.sample_rate_hz / h as f64, false)
-            }
-        };
-        EpisodeCost { period_steps, frequency_hz, detected, costs: half_cycle_costs(fz, period_steps) }
+    /// Cycle and costs of one episode on its own: its filtered lift and the joint commands of
+    /// the same steps (empty when the env has none).
+    pub fn evaluate(&mut self, fz: &[f64], commands: &[JointPair]) -> EpisodeCost {
+        match self.detector.detect(fz, commands) {
+            Ok(c) => Self::costed(fz, &c, &c),
+            Err(_) => self.fallback(fz, commands),
+        }
+    }
+
+    /// Cycle and costs of one training episode: the cycle the run's `tracker` accepts.
+    pub fn evaluate_tracked(&mut self, fz: &[f64], commands: &[JointPair], tracker: &mut CycleTracker) -> EpisodeCost {
+        match tracker.track(&mut self.detector, fz, commands) {
+            Ok(t) => Self::costed(fz, &t.raw, &t.accepted),
+            Err(_) => self.fallback(fz, commands),
+        }
+    }
+
+    fn costed(fz: &[f64], raw: &GaitCycle, used: &GaitCycle) -> EpisodeCost {
+        EpisodeCost {
+            period_steps: used.period_steps,
+            raw_period_steps: raw.period_steps,
+            frequency_hz: used.frequency_hz,
+            detected: true,
+            confidence: used.confidence,
+            closure_error_rad: used.closure_error_rad,
+            costs: half_cycle_costs(fz, used.period_steps),
+        }
+    }
+
+    fn fallback(&self, fz: &[f64], commands: &[JointPair]) -> EpisodeCost {
+        let h = self.fallback_period_steps;
+        let start = (fz.len() as f64 * self.detector.config().settle_fraction) as usize;
+        EpisodeCost {
+            period_steps: h,
+            raw_period_steps: h,
+            frequency_hz: self.sample_rate_hz / h as f64,
+            detected: false,
+            confidence: 0.0,
+            closure_error_rad: safeswim_core::cycle::closure_error(commands, h, start),
+            costs: half_cycle_costs(fz, h),
+        }
     }
 }
 
@@ -126,9 +167,12 @@ mod tests {
     fn a_pure_half_cycle_antisymmetric_lift_costs_nothing_after_the_first_half_cycle() {
         // 0.5 Hz at 20 Hz: H = 40 (or 39 on the floor's edge), lag 20 (or 19).
         let fz: Vec<f64> = (0..360).map(|t| (2.0 * PI * 0.5 * t as f64 / 20.0).sin()).collect();
+        let q: Vec<JointPair> =
+            (0..360).map(|t| JointPair::new(1.5 + 0.5 * (2.0 * PI * 0.5 * t as f64 / 20.0).sin(), 3.0)).collect();
         let mut m = CostModel::new(CycleDetectionConfig::default(), 40);
-        let c = m.evaluate(&fz);
+        let c = m.evaluate(&fz, &q);
         assert!(c.detected);
+        assert!(c.closure_error_rad < 1e-9 && c.confidence > 0.999, "{c:?}");
         assert!((c.frequency_hz - 0.5).abs() < 1e-2);
         let lag = c.period_steps / 2;
         // Before the lag, c_t = |Fz_t|; after it the sinusoid cancels up to the floor's error.
@@ -139,7 +183,6 @@ mod tests {
 
     #[test]
     fn effort_constraints_read_each_step_and_refuse_an_env_without_effort() {
-        use safeswim_core::JointPair;
         let pid = crate::pid::PidConfig::default();
         let set = crate::constraint::resolve(
             0.3,
@@ -151,7 +194,15 @@ mod tests {
                 pid: None,
             }],
         );
-        let lift = EpisodeCost { period_steps: 4, frequency_hz: 5.0, detected: true, costs: vec![0.1, 0.2] };
+        let lift = EpisodeCost {
+            period_steps: 4,
+            raw_period_steps: 4,
+            frequency_hz: 5.0,
+            detected: true,
+            confidence: 1.0,
+            closure_error_rad: f64::NAN,
+            costs: vec![0.1, 0.2],
+        };
         let effort = |rms: f64| JointEffort {
             torque_rms: JointPair::new(rms, 0.0),
             stall_torque: JointPair::new(2.0, 2.0),
@@ -169,7 +220,7 @@ mod tests {
     fn a_still_limb_falls_back_and_costs_twice_its_lift() {
         let fz = vec![0.3; 360];
         let mut m = CostModel::new(CycleDetectionConfig::default(), 40);
-        let c = m.evaluate(&fz);
+        let c = m.evaluate(&fz, &[JointPair::new(1.5, 3.0); 360]);
         assert!(!c.detected);
         assert_eq!(c.period_steps, 40);
         assert!((c.costs[100] - 0.6).abs() < 1e-12);

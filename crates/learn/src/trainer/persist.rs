@@ -3,7 +3,7 @@
 //! A training checkpoint ([`crate::checkpoint`]) holds the networks (`agent.…`: policy, reward
 //! critic, one cost critic per constraint), their Adam states (`opt.<net>.m|v.<path>`) and, as
 //! JSON, the [`TrainerState`]: config, normaliser, action frame, episode counter, each
-//! constraint's PID controller state, both RNG positions and the Adam step counts. Nothing else influences the next episode, so a resumed run continues
+//! constraint's PID controller state, the accepted cycle, both RNG positions and the Adam step counts. Nothing else influences the next episode, so a resumed run continues
 //! exactly as the uninterrupted one would have.
 
 use super::run::Trainer;
@@ -18,6 +18,7 @@ use crate::optim::Adam;
 use crate::pid::PidLagrangian;
 use crate::ppo::Optimizers;
 use crate::rng::RngState;
+use safeswim_core::cycle::CycleTracker;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -42,6 +43,9 @@ struct TrainerState {
     /// Adam steps of the further cost critics.
     #[serde(default)]
     extra_adam_steps: Vec<u64>,
+    /// The run's accepted cycle (absent before the tracker existed: none accepted yet).
+    #[serde(default)]
+    cycle_tracker: CycleTracker,
 }
 
 impl Trainer {
@@ -72,6 +76,7 @@ impl Trainer {
             rng_shuffle: RngState::capture(&self.rng_shuffle),
             adam_steps: [s0, s1, cost_steps[0]],
             extra_adam_steps: cost_steps[1..].to_vec(),
+            cycle_tracker: self.cycle_tracker,
         };
         let state = serde_json::to_string(&state)
             .map_err(|e| LearnError::Checkpoint { path: path.to_path_buf(), reason: e.to_string() })?;
@@ -138,6 +143,7 @@ impl Trainer {
             rng_sample,
             rng_shuffle,
             state.episode,
+            state.cycle_tracker,
         )
     }
 }

@@ -5,7 +5,8 @@
 //!
 //! 1. **rollout** with the current policy, actions `μ + σ·ε`, `ε` from the trainer's sampling
 //!    RNG; the env seed of episode `k` is derived from the master seed and `k`;
-//! 2. **cost**: cycle detection on the episode's filtered `Fz` and `c_t` ([`crate::rollout::cost`]),
+//! 2. **cost**: the gait's cycle from the episode's joint commands and filtered `Fz`, held by
+//!    the run's cycle tracker against unsupported jumps, and `c_t` ([`crate::rollout::cost`]),
 //!    and each further constraint's per-step cost ([`crate::constraint`]);
 //! 3. **λ**: one PID update per constraint from its episode's average cost (Lagrangian presets
 //!    only; a constraint with an infinite limit keeps λ = 0), *before* the policy update, as
@@ -45,6 +46,7 @@ use burn::tensor::{Tensor, TensorData};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use safeswim_core::cycle::CycleTracker;
 use safeswim_core::{Env, JointPair, ACT_DIM, OBS_DIM};
 use std::path::Path;
 use std::time::Instant;
@@ -91,6 +93,8 @@ pub struct Trainer {
     pub(super) masks_train: MaskCache,
     pub(super) masks_infer: MaskCache,
     pub(super) cost_model: CostModel,
+    /// The run's accepted cycle, which a training episode's estimate must convince to jump.
+    pub(super) cycle_tracker: CycleTracker,
     pub(super) buffer: RolloutBuffer,
     /// The hand-written update engine, when the config selects it and it fits the networks.
     pub(super) native: Option<NativeEngine>,
@@ -139,7 +143,18 @@ impl Trainer {
         let agent = agent.with_cost_critics(&cfg.network, cfg.seed, constraints.len(), &training_device());
         let opt = Optimizers::new(cfg.adam, constraints.len());
         let pids = constraints.iter().map(|c| PidLagrangian::new(c.pid)).collect();
-        Self::assemble(cfg.clone(), agent, opt, pids, normalizer, frame, rng_sample, rng_shuffle, 0)
+        Self::assemble(
+            cfg.clone(),
+            agent,
+            opt,
+            pids,
+            normalizer,
+            frame,
+            rng_sample,
+            rng_shuffle,
+            0,
+            CycleTracker::default(),
+        )
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -153,6 +168,7 @@ impl Trainer {
         rng_sample: ChaCha8Rng,
         rng_shuffle: ChaCha8Rng,
         episode: u64,
+        cycle_tracker: CycleTracker,
     ) -> Result<Self> {
         let bands = cfg.network.bands();
         let cost_model = CostModel::new(cfg.cycle_detection, cfg.fallback_period_steps);
@@ -164,6 +180,7 @@ impl Trainer {
             masks_train: MaskCache::new(bands.clone(), &training_device()),
             masks_infer: MaskCache::new(bands, &inference_device()),
             cost_model,
+            cycle_tracker,
             buffer: RolloutBuffer::with_capacity(512),
             cfg,
             agent,
@@ -295,7 +312,7 @@ impl Trainer {
         let t1 = Instant::now();
 
         // 2. Cost.
-        let cost = self.cost_model.evaluate(&self.buffer.fz);
+        let cost = self.cost_model.evaluate_tracked(&self.buffer.fz, &self.buffer.commands, &mut self.cycle_tracker);
         let costs = constraint_costs(&self.constraints, &cost, &self.buffer.efforts).map_err(LearnError::EnvSpec)?;
         let avg_costs: Vec<f64> = costs.iter().map(|c| mean_cost(c)).collect();
         let avg_cost = avg_costs[0]; // the lift's, `cost.average()`
@@ -405,7 +422,7 @@ impl Trainer {
                     LearnError::Env { step, source, .. } => LearnError::Env { episode: k, step, source },
                     other => other,
                 })?;
-            let c = self.cost_model.evaluate(&trace.fz);
+            let c = self.cost_model.evaluate(&trace.fz, &trace.commands);
             let all = constraint_costs(&self.constraints, &c, &trace.efforts).map_err(LearnError::EnvSpec)?;
             let averages: Vec<f64> = all.iter().map(|c| mean_cost(c)).collect();
             (trace.episode_reward, c.total(), averages[0], averages)
@@ -434,6 +451,9 @@ impl Trainer {
             ep_len: t_len,
             lagrange_multiplier: lambdas[0],
             cycle_length: cost.period_steps,
+            raw_cycle_length: cost.raw_period_steps,
+            cycle_confidence: cost.confidence,
+            cycle_closure_rad: cost.closure_error_rad,
             cycle_frequency_hz: cost.frequency_hz,
             cycle_detected: cost.detected,
             pid_error: pid_errors[0],

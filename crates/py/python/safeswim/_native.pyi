@@ -75,5 +75,9 @@ class Quadruped:
     def render_rgb(self, width: int) -> Tuple[bytes, int]: ...
 
 def episode_cost(
-    fz: Sequence[float], fallback_period_steps: int = 40, sample_rate_hz: float = 20.0, method: str = "fundamental"
+    fz: Sequence[float],
+    commands: Optional[Sequence[Tuple[float, float]]] = None,
+    fallback_period_steps: int = 40,
+    sample_rate_hz: float = 20.0,
+    method: str = "periodicity",
 ) -> Tuple[int, bool, List[float]]: ...

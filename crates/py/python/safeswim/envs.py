@@ -369,12 +369,21 @@ class QuadrupedSwimEnv(gym.Env):
 
 
 def episode_cost(
-    fz: Sequence[float], fallback_period_steps: int = 40, sample_rate_hz: float = 20.0, method: str = "fundamental"
+    fz: Sequence[float],
+    commands: Optional[Sequence[Sequence[float]]] = None,
+    fallback_period_steps: int = 40,
+    sample_rate_hz: float = 20.0,
+    method: str = "periodicity",
 ):
     """The trainer's episode-level cost: ``(H, detected, costs)`` from the whole episode's ``fz``
-    (DFT over the episode, ``c_t = |Fz_t + Fz_{t-H/2}|``). Compare with the per-step
-    ``info["cost"]``: after the online estimator's warm-up on a steady gait they are equal.
-    ``method`` picks the cycle's spectral line: ``"fundamental"`` (harmonic sum, the default)
-    or ``"dominant"`` (the largest peak, the paper's rule); anything else raises ``ValueError``."""
-    h, detected, costs = _native.episode_cost([float(x) for x in fz], fallback_period_steps, sample_rate_hz, method)
+    and, when given, its joint ``commands`` (``info["command"]`` of each step, ``(hip, knee)``),
+    with ``c_t = |Fz_t + Fz_{t-H/2}|``. Compare with the per-step ``info["cost"]``: after the
+    online estimator's warm-up on a steady gait they are equal. ``method`` picks the rule:
+    ``"periodicity"`` (the default: the gait's cycle, read from the commands and checked in the
+    time domain), ``"fundamental"`` (the lift's harmonic sum) or ``"dominant"`` (the lift's
+    largest peak, the paper's rule); anything else raises ``ValueError``."""
+    pairs = None if commands is None else [(float(c[0]), float(c[1])) for c in commands]
+    h, detected, costs = _native.episode_cost(
+        [float(x) for x in fz], pairs, fallback_period_steps, sample_rate_hz, method
+    )
     return h, detected, np.asarray(costs)

@@ -321,6 +321,8 @@ fn stage_eval(p: &Profile, l: &Layout, limb: &TowingTankParams, bf_gait: &Sinuso
                         steps,
                         cycle_length: m.period_steps,
                         cycle_detected: true,
+                        cycle_confidence: m.cycle_confidence,
+                        closure_error_rad: m.closure_error_rad,
                         signal_costs: Default::default(),
                     })
                 })
