@@ -62,6 +62,30 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
             assert_eq!(eval["rollouts"].as_array().unwrap().len(), 2);
         }
     }
+    // Every evaluation rollout used the gait's own cycle: its H is within one step of the period
+    // `record-gait` finds for the same policy.
+    for seed in [0, 1] {
+        for p in PRESETS {
+            let run = out.join(format!("train/{p}-s{seed}"));
+            let gait = dir.path().join(format!("{p}-s{seed}.json"));
+            let o = safeswim(&["record-gait", run.to_str().unwrap(), "--out", gait.to_str().unwrap()]);
+            assert!(o.status.success(), "{}", text(&o));
+            let primitive: serde_json::Value = serde_json::from_str(&read(&gait)).unwrap();
+            let period = primitive["period_s"].as_f64().unwrap() * 20.0;
+            let eval: serde_json::Value = serde_json::from_str(&read(&run.join("eval.json"))).unwrap();
+            for r in eval["rollouts"].as_array().unwrap() {
+                let h = r["cycle_length"].as_f64().unwrap();
+                assert!((h - period).abs() <= 1.0, "{p}-s{seed}: evaluation H = {h}, record-gait period {period:.2}");
+                assert!(r["cycle_confidence"].as_f64().unwrap() > 0.5, "{p}-s{seed}: {r}");
+                assert!(r["closure_error_rad"].as_f64().unwrap() < 0.2, "{p}-s{seed}: {r}");
+            }
+        }
+    }
+    let cycles: serde_json::Value = serde_json::from_str(&read(&out.join("cycles.json"))).unwrap();
+    assert_eq!(cycles.as_array().unwrap().len(), 2 * PRESETS.len());
+    for needle in ["The gait's cycle", "raw H locked"] {
+        assert!(read(&out.join("report.md")).contains(needle), "report.md lacks {needle:?}");
+    }
     for f in [
         "fig2_baselines.svg",
         "fig3_ablations.svg",

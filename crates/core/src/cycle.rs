@@ -201,8 +201,9 @@ fn steps_of(period: f64) -> usize {
     }
 }
 
-/// The integer `k ≥ 2` with `longer ≈ k · shorter`, if the two periods are so related.
-fn integer_ratio(a: f64, b: f64) -> Option<f64> {
+/// The integer `k ≥ 2` with `longer ≈ k · shorter` (within 10 % of `k`), if the two periods are
+/// so related: a harmonic or subharmonic lock of one onto the other.
+pub fn integer_ratio(a: f64, b: f64) -> Option<f64> {
     let ratio = if a >= b { a / b } else { b / a };
     let k = ratio.round();
     (k >= 2.0 && (ratio - k).abs() <= INTEGER_RATIO_TOLERANCE * k).then_some(k)

@@ -9,9 +9,11 @@
 //! 4. evaluation in inference mode (`eval.json` per run, `bf_eval.json` for BF) → Table I;
 //! 5. gait transfer: the best seeds of each method recorded as gait primitives (`gaits/`);
 //! 6. free-swimming quadruped trials of every primitive (`swim/`);
-//! 7. figures (`figures/`), `report.md` and the self-contained `report.html`.
+//! 7. figures (`figures/`), every run's cycle against its recorded gait (`cycles.json`),
+//!    `report.md` and the self-contained `report.html`.
 
 mod claims;
+mod cycles;
 mod figures;
 mod paper;
 pub mod profile;
@@ -619,7 +621,9 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
     let settling = settle_runs(&p, &l, cost_limit)?;
     let study = stage_study(&p, &l, cost_limit)?;
     let robustness = stage_robustness(&p, &l, !args.no_progress)?;
-    let results = Results { profile: p.clone(), cost_limit, methods, gaits, settling, study, robustness };
+    let cycles = cycles::measure(&p, &l, &methods)?;
+    write_json(&l.root.join("cycles.json"), &cycles)?;
+    let results = Results { profile: p.clone(), cost_limit, methods, gaits, settling, cycles, study, robustness };
     ensure_dir(&l.figures())?;
     figures::write_all(&results, &l)?;
     timed("report", t, &mut timings)?;

@@ -90,6 +90,8 @@ pub struct Results {
     pub gaits: Vec<GaitEntry>,
     /// Whether each training run (method, seed) had settled by its end.
     pub settling: Vec<(String, u64, Settling)>,
+    /// Every run's cycle against the period of its recorded gait.
+    pub cycles: Vec<super::cycles::RunCycles>,
     /// The two-constraint study, when the profile runs it.
     pub study: Option<super::study::StudyResult>,
     /// The robustness stage, when the profile runs it.
@@ -417,6 +419,27 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::Claim])
             .map(|s| s.to_string())
             .collect(),
         rows: settling_rows(r),
+    });
+    d.push(Block::Heading(2, "The gait's cycle".into()));
+    d.push(Block::Para(
+        "The lift cost compares the lift half a cycle apart, so its cycle H must be the gait's own stroke, the one          the quadruped transfer plays. Per method: the training episodes, the share whose raw H (the episode's own          estimate) and whose accepted H (after the run's tracker) is an integer ratio away from the period          `record-gait` finds for the final policy (a harmonic or subharmonic lock; a gradual change of stroke over          training is none), the share where the tracker held the earlier H, the recorded gait periods, the          evaluation rollouts' H, and how many of those are more than one step from the gait period."
+            .into(),
+    ));
+    d.push(Block::Table {
+        header: [
+            "method",
+            "training episodes",
+            "raw H locked",
+            "accepted H locked",
+            "held",
+            "gait period (steps)",
+            "evaluation H",
+            "evaluations off > 1 step",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect(),
+        rows: super::cycles::rows(&r.cycles, &p.train.presets),
     });
     d.push(Block::Heading(2, "Reward at equal cost".into()));
     match within_method_slope(r, &SLOPE_METHODS) {
