@@ -12,21 +12,23 @@
 //!    of the wake). With [`CycleSignal::Commands`] (the default) they are the primary signal
 //!    whenever they oscillate by at least `min_command_amplitude_rad`; otherwise (a limb
 //!    standing still, a record without commands) the lift `Fz` is analysed instead.
-//! 2. **Spectral candidates.** The dominant line of the signal's DFT ([`CycleDetector`], the
-//!    joint with the larger line for commands) gives a period `T_d`. Its multiples `m·T_d` and
-//!    sub-multiples `T_d/m` for `m ≤ harmonics` are the candidate periods: the dominant line
-//!    can be a harmonic of the stroke (lift) or, in a short record, a slow wander.
-//! 3. **Time-domain check.** On the later `1 − settle_fraction` of the record, every candidate
-//!    that fits twice into it is refined to the lag within ±7 % that minimises the
-//!    normalised squared difference
+//! 2. **Spectral stage.** The dominant line of the signal's DFT ([`CycleDetector`], the joint
+//!    with the larger line for commands) says whether the commands oscillate and gives the
+//!    period `T_d` that stands when the record is too short to hold two cycles.
+//! 3. **Time-domain check.** On the later `1 − settle_fraction` of the record, the normalised
+//!    squared difference
 //!    `D(τ) = Σ‖x_{t+τ} − x_t‖² / Σ(‖x_{t+τ}‖² + ‖x_t‖²)` (each term about its mean, so a
-//!    linear drift drops out), which is 0 for a record that repeats
-//!    exactly at `τ`, about 1 for an unrelated shift and 2 for a sign flip (one minus the
-//!    normalised square difference function of McLeod & Wyvill's pitch method). The period is
-//!    the **shortest candidate with `1 − D(τ) ≥ k·(1 − D_min)`**, `k = 1 − repeat_margin`:
-//!    a longer period `m·T` wins over `T` only when the record repeats at `m·T` clearly better
-//!    than at `T`. This is how pitch trackers avoid octave errors; see `docs/decisions.md`,
-//!    "The gait's own cycle", for the margin.
+//!    linear drift drops out) is computed at every lag up to half the analysed part. It is 0
+//!    for a record that repeats exactly at `τ`, about 1 for an unrelated shift and 2 for a
+//!    sign flip: one minus the normalised square difference function of McLeod & Wyvill's
+//!    pitch method ("A smarter way to find pitch", 2005). Every period of the record, the
+//!    spectral line's and its multiples and sub-multiples among them, is a *key minimum* of
+//!    `D`: the lowest point of a stretch of lags with `D < 1` after `D` first rose above 1.
+//!    The period is the **shortest key minimum with `1 − D(τ) ≥ k·(1 − D_min)`**,
+//!    `k = 1 − repeat_margin`: a longer period `m·T` wins over `T` only when the record
+//!    repeats at `m·T` clearly better than at `T`. This is how pitch trackers avoid octave
+//!    errors; see `docs/decisions.md`, "The gait's own cycle", for the margin and for why the
+//!    loudest line alone does not choose (a chattering joint can own it).
 //! 4. The chosen lag is refined by a parabola through `D` at its neighbours; `H = ⌊P⌋` of that
 //!    period `P` (the paper's floor of `f_s/f*`).
 //!
@@ -144,9 +146,9 @@ impl Record {
         }
     }
 
-    /// The lag within ±[`REFINE_SPAN`] of `centre` that minimises `D` (shorter on ties),
-    /// refined to a fraction by a parabola through its neighbours: `(period, D)`. `None` when
-    /// `centre` is outside `[min_lag, max_lag]`.
+    /// The local minimum of `D` within ±[`REFINE_SPAN`] of `centre` (the lowest lag there,
+    /// shorter on ties), refined: `(period, D)`. `None` when `centre` is outside
+    /// `[min_lag, max_lag]` or the lowest point is at the window's edge (no minimum near it).
     fn best_near(&self, centre: f64, min_lag: usize) -> Option<(f64, f64)> {
         let max_lag = self.max_lag();
         if !(centre.is_finite() && centre >= min_lag as f64 - 0.5 && centre <= max_lag as f64 + 0.5) {
@@ -161,16 +163,45 @@ impl Record {
                 best = Some((lag, d));
             }
         }
-        let (lag, d0) = best?;
-        let (dm, dp) = (self.difference(lag.wrapping_sub(1)), self.difference(lag + 1));
-        let curvature = dm - 2.0 * d0 + dp;
-        let offset = if lag > min_lag && lag < max_lag && curvature > 0.0 {
-            (0.5 * (dm - dp) / curvature).clamp(-0.5, 0.5)
-        } else {
-            0.0
-        };
-        Some((lag as f64 + offset, d0))
+        let (lag, d0) = best.filter(|&(lag, _)| lag > lo && lag < hi)?;
+        Some((refine(lag, self.difference(lag - 1), d0, self.difference(lag + 1)), d0))
     }
+
+    /// The key minima of `D` over lags `1..=max_lag`, shortest first, as refined `(period, D)`:
+    /// in every stretch of lags where `D < 1` (the record correlates positively with its
+    /// shift), its lowest point, except in the first stretch, which starts at lag 0 where every
+    /// record matches itself. A stretch still open at `max_lag` counts only if its lowest point
+    /// lies inside it. These are McLeod & Wyvill's key maxima of the NSDF `1 − D`.
+    fn key_minima(&self, min_lag: usize) -> Vec<(f64, f64)> {
+        let max_lag = self.max_lag();
+        let d: Vec<f64> = (0..=max_lag).map(|lag| if lag == 0 { 0.0 } else { self.difference(lag) }).collect();
+        let refined =
+            |lag: usize| (refine(lag, d[lag - 1], d[lag], d.get(lag + 1).copied().unwrap_or(f64::NAN)), d[lag]);
+        let (mut out, mut above, mut best) = (Vec::new(), false, None::<usize>);
+        for lag in 1..=max_lag {
+            let v = d[lag];
+            if !v.is_finite() || v >= 1.0 {
+                above |= v >= 1.0;
+                if let Some(b) = best.take() {
+                    out.push(refined(b));
+                }
+            } else if above && lag >= min_lag && best.is_none_or(|b| v < d[b]) {
+                best = Some(lag);
+            }
+        }
+        if let Some(b) = best.filter(|&b| b < max_lag) {
+            out.push(refined(b));
+        }
+        out
+    }
+}
+
+/// The lag of the vertex of the parabola through `D` at `lag − 1, lag, lag + 1`, within half a
+/// step of `lag`; `lag` itself where the three do not curve upwards.
+fn refine(lag: usize, dm: f64, d0: f64, dp: f64) -> f64 {
+    let curvature = dm - 2.0 * d0 + dp;
+    let offset = if curvature > 0.0 { (0.5 * (dm - dp) / curvature).clamp(-0.5, 0.5) } else { 0.0 };
+    lag as f64 + offset
 }
 
 /// RMS over `t ∈ [start, n − h)` of `‖q_{t+h} − q_t‖` (rad). A record too short for that
@@ -298,30 +329,17 @@ impl GaitCycleDetector {
         self.last = Some((signal, start));
         let t_d = self.cfg.sample_rate_hz / dominant_hz;
         let min_lag = ((self.cfg.sample_rate_hz / self.cfg.max_hz).ceil() as usize).max(MIN_PERIOD_STEPS);
-        let harmonics = self.cfg.harmonics;
-        if self.record.best_near(t_d, min_lag).is_none() {
-            // The dominant period does not fit twice in the settled part (a short record): its
-            // sub-multiples would win by default, so the spectrum's period stands.
+        let minima = self.record.key_minima(min_lag);
+        let Some(d_min) = minima.iter().map(|c| c.1).min_by(f64::total_cmp) else {
+            // The record does not hold two cycles of anything (a short window, no steady
+            // gait): the spectrum's period stands, with the confidence the record gives it.
             let h = steps_of(t_d);
             return Ok(self.cycle(t_d, self.record.difference(h), commands, signal, start, h));
-        }
-        let candidates: Vec<(f64, f64)> = (1..=harmonics)
-            .rev()
-            .map(|m| t_d / m as f64)
-            .chain((2..=harmonics).map(|m| t_d * m as f64))
-            .filter_map(|p| self.record.best_near(p, min_lag))
-            .collect();
-        let d_min = candidates.iter().map(|c| c.1).min_by(f64::total_cmp).expect("the dominant period fits");
-        // `1 − D ≥ k·(1 − D_min)`, written so that the best candidate always passes (also where
-        // nothing repeats, D_min > 1).
+        };
+        // The shortest key minimum with `1 − D ≥ k·(1 − D_min)`, solved for D.
         let m = self.cfg.repeat_margin;
-        let bar = (m + (1.0 - m) * d_min).max(d_min);
-        let (period, d) = candidates
-            .iter()
-            .copied()
-            .filter(|&(_, d)| d <= bar)
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .expect("the candidate with D_min passes");
+        let bar = m + (1.0 - m) * d_min;
+        let (period, d) = minima.iter().copied().find(|&(_, d)| d <= bar).expect("the deepest minimum passes");
         let h = steps_of(period);
         let d_h = self.record.difference(h);
         Ok(self.cycle(period, if d_h.is_finite() { d_h } else { d }, commands, signal, start, h))

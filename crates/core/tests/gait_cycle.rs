@@ -104,9 +104,10 @@ fn stroke_to_stroke_modulation_of_the_lift_keeps_the_stroke() {
             let what = format!("m = {m}, beta = {beta}, over {k} strokes");
             assert_h(h_of(CycleSignal::Commands, &fz, &commands(period)), period, &what);
             // The lift alone repeats at T to within the margin while the modulation is mild. A
-            // phase swing of β over two strokes is a 2β alternation from one to the next, on
-            // the second harmonic 4β: beyond 0.05 rad that is a period-doubled wake.
-            if m <= 0.15 && (beta <= 0.05 || (beta <= 0.15 && k > 2.0)) {
+            // phase swing of β over k strokes moves the dominant second harmonic by up to
+            // 4β·sin(π/k) from one stroke to the next, D(T) ≈ (that)²/4: at β = 0.15 and k ≤ 4
+            // that is 0.05–0.09, past the margin, and the wake is honestly k strokes long.
+            if m <= 0.15 && beta <= 0.05 {
                 assert_h(h_of(CycleSignal::Lift, &fz, &[]), period, &format!("{what}, lift alone"));
             }
         }

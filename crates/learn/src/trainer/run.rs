@@ -277,6 +277,12 @@ impl Trainer {
     pub fn run_episode<E: Env>(&mut self, env: &mut E) -> Result<EpisodeLog> {
         let spec = env.spec();
         self.check_env(&spec)?;
+        if self.cycle_tracker.accepted.is_none() && spec.phase_clock_hz > 0.0 {
+            // Before its first episode a run expects the gait its phase clock was set to (the
+            // demonstrations' frequency after imitation): a first estimate at a multiple of it
+            // needs the same evidence as any later jump.
+            self.cycle_tracker.accepted = Some(spec.control_rate_hz / spec.phase_clock_hz);
+        }
         let k = self.episode;
         let t0 = Instant::now();
 

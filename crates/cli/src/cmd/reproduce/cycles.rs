@@ -10,7 +10,7 @@ use super::profile::Profile;
 use super::Layout;
 use crate::progress::ProgressLog;
 use crate::run_dir::RunDir;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use safeswim_core::cycle::integer_ratio;
 use safeswim_learn::eval::EvalReport;
 use serde::Serialize;
@@ -22,8 +22,9 @@ pub struct RunCycles {
     pub method: String,
     /// Training seed.
     pub seed: u64,
-    /// The final policy's period by `record-gait` (control steps).
-    pub gait_period: f64,
+    /// The final policy's period by `record-gait` (control steps); `None` where its commands do
+    /// not settle into a cycle (then nothing is counted against it).
+    pub gait_period: Option<f64>,
     /// Training episodes.
     pub episodes: usize,
     /// Training episodes whose raw `H` is an integer ratio away from `gait_period`.
@@ -53,9 +54,14 @@ pub fn measure(p: &Profile, l: &Layout, evals: &[super::summary::MethodEval]) ->
             let root = l.run(preset, seed);
             let dir = RunDir::at(&root);
             let rate = dir.read_params()?.timing.control_rate_hz as f64;
-            let gait = crate::cmd::record_gait::record_run(&root, p.eval.seed)
-                .with_context(|| format!("recording the gait of {}", root.display()))?;
-            let gait_period = gait.period_s * rate;
+            let gait_period = match crate::cmd::record_gait::record_run(&root, p.eval.seed) {
+                Ok(g) => Some(g.period_s * rate),
+                Err(e) => {
+                    tracing::warn!("{}: no gait period to hold its cycles against: {e:#}", root.display());
+                    None
+                }
+            };
+            let is_locked = |h: &&f64| gait_period.is_some_and(|p| locked(**h, p));
             let log = ProgressLog::resume(
                 &dir.progress(),
                 crate::cmd::train::header(&dir.read_config()?),
@@ -72,10 +78,10 @@ pub fn measure(p: &Profile, l: &Layout, evals: &[super::summary::MethodEval]) ->
                 seed,
                 gait_period,
                 episodes: accepted.len(),
-                raw_locked: raw.iter().filter(|&&h| locked(h, gait_period)).count(),
-                accepted_locked: accepted.iter().filter(|&&h| locked(h, gait_period)).count(),
+                raw_locked: raw.iter().filter(is_locked).count(),
+                accepted_locked: accepted.iter().filter(is_locked).count(),
                 held: raw.iter().zip(&accepted).filter(|(r, a)| r != a).count(),
-                eval_off: eval_h.iter().filter(|&&h| (h as f64 - gait_period).abs() > 1.0).count(),
+                eval_off: eval_h.iter().filter(|&&h| gait_period.is_some_and(|p| (h as f64 - p).abs() > 1.0)).count(),
                 eval_h,
             });
         }
@@ -118,7 +124,7 @@ pub fn rows(runs: &[RunCycles], presets: &[String]) -> Vec<Vec<String>> {
                 percent(sum(|r| r.raw_locked), episodes),
                 percent(sum(|r| r.accepted_locked), episodes),
                 percent(sum(|r| r.held), episodes),
-                range(of.iter().map(|r| r.gait_period).collect()),
+                range(of.iter().filter_map(|r| r.gait_period).collect()),
                 range(of.iter().flat_map(|r| r.eval_h.iter().map(|&h| h as f64)).collect()),
                 format!("{}/{evals}", sum(|r| r.eval_off)),
             ]
@@ -141,7 +147,7 @@ mod tests {
         let run = |seed, raw_locked, eval_h: Vec<usize>| RunCycles {
             method: "cppo-pid".into(),
             seed,
-            gait_period: 37.6,
+            gait_period: Some(37.6),
             episodes: 400,
             raw_locked,
             accepted_locked: 0,
