@@ -62,6 +62,10 @@ pub struct EpisodeLog {
     pub eval_ep_cost: f64,
     /// Its average cost per step (`Eval/EpAvgCost`); NaN without an evaluation.
     pub eval_ep_avg_cost: f64,
+    /// Its cycle length `H`, the gait period of the policy as it stands (`Eval/CycleLength`);
+    /// NaN without an evaluation.
+    #[serde(default)]
+    pub eval_cycle_length: f64,
     /// Fraction of clipped ratios (`Train/ClipFraction`).
     pub clip_fraction: f64,
     /// Fraction of steps whose upper bound was widened to `1 + ε_hi` (`Train/HighClipFraction`).
@@ -125,6 +129,7 @@ impl EpisodeLog {
             ("Eval/EpRet", self.eval_ep_ret),
             ("Eval/EpCost", self.eval_ep_cost),
             ("Eval/EpAvgCost", self.eval_ep_avg_cost),
+            ("Eval/CycleLength", self.eval_cycle_length),
             ("Loss/Loss_pi", self.loss_pi),
             ("Loss/Loss_step", self.loss_step),
             ("Loss/Loss_cycle", self.loss_cycle),

@@ -435,7 +435,8 @@ fn digest(logs: &[EpisodeLog], t: &Trainer) -> u64 {
     };
     for l in logs {
         for (k, v) in l.columns() {
-            let added_since = ["Metrics/CycleLengthRaw", "Metrics/CycleConfidence", "Metrics/CycleClosure"];
+            let added_since =
+                ["Metrics/CycleLengthRaw", "Metrics/CycleConfidence", "Metrics/CycleClosure", "Eval/CycleLength"];
             if !k.starts_with("Time/") && !added_since.contains(&k.as_str()) {
                 eat(v.to_bits());
             }

@@ -419,7 +419,8 @@ impl Trainer {
         let time_update_s = t1.elapsed().as_secs_f64();
 
         // 7. Periodic deterministic evaluation.
-        let (eval_ep_ret, eval_ep_cost, eval_ep_avg_cost, eval_avg_costs) = if self.cfg.eval_every > 0
+        let (eval_ep_ret, eval_ep_cost, eval_ep_avg_cost, eval_cycle_length, eval_avg_costs) = if self.cfg.eval_every
+            > 0
             && self.episode.is_multiple_of(self.cfg.eval_every)
         {
             let mut runner = PolicyRunner::new(&self.agent.policy, self.normalizer.clone(), self.cfg.network.bands())?;
@@ -431,9 +432,9 @@ impl Trainer {
             let c = self.cost_model.evaluate(&trace.fz, &trace.commands);
             let all = constraint_costs(&self.constraints, &c, &trace.efforts).map_err(LearnError::EnvSpec)?;
             let averages: Vec<f64> = all.iter().map(|c| mean_cost(c)).collect();
-            (trace.episode_reward, c.total(), averages[0], averages)
+            (trace.episode_reward, c.total(), averages[0], c.period_steps as f64, averages)
         } else {
-            (f64::NAN, f64::NAN, f64::NAN, vec![f64::NAN; self.constraints.len()])
+            (f64::NAN, f64::NAN, f64::NAN, f64::NAN, vec![f64::NAN; self.constraints.len()])
         };
         let constraints = if self.constraints.len() > 1 {
             (0..self.constraints.len())
@@ -466,6 +467,7 @@ impl Trainer {
             eval_ep_ret,
             eval_ep_cost,
             eval_ep_avg_cost,
+            eval_cycle_length,
             loss_pi: stats.loss_actor,
             loss_step: stats.loss_step,
             loss_cycle: stats.loss_cycle,

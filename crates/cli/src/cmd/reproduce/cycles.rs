@@ -1,10 +1,13 @@
 //! Whether every run's cost was measured over the gait's own cycle.
 //!
-//! For each trained run, the period of its final policy as `record-gait` finds it (one
-//! inference episode, [`crate::cmd::record_gait::record_run`]) is the reference. Against it the
-//! report counts the training episodes whose raw and accepted `H` (`progress.csv`) are an
-//! integer ratio away from it (a harmonic or subharmonic lock; a gradual change of stroke over
-//! training is not one), and the evaluation rollouts whose `H` is more than one step off.
+//! A training episode is held against the gait period of the policy as it stood then: the `H`
+//! of the next periodic mean-action evaluation (`Eval/CycleLength`, every `eval_every`
+//! episodes; the final policy's for episodes after the last one). The report counts the
+//! training episodes whose raw and accepted `H` (`progress.csv`) are an integer ratio away from
+//! it (a harmonic or subharmonic lock; a gradual change of stroke is not one). The final
+//! evaluation rollouts are held against the period of the final policy as `record-gait` finds
+//! it (one inference episode, [`crate::cmd::record_gait::record_run`]): how many are more than
+//! one step off.
 
 use super::profile::Profile;
 use super::Layout;
@@ -27,7 +30,8 @@ pub struct RunCycles {
     pub gait_period: Option<f64>,
     /// Training episodes.
     pub episodes: usize,
-    /// Training episodes whose raw `H` is an integer ratio away from `gait_period`.
+    /// Training episodes whose raw `H` is an integer ratio away from the gait period of the
+    /// policy at the time (the next periodic evaluation's `H`).
     pub raw_locked: usize,
     /// … whose accepted `H` is.
     pub accepted_locked: usize,
@@ -61,7 +65,7 @@ pub fn measure(p: &Profile, l: &Layout, evals: &[super::summary::MethodEval]) ->
                     None
                 }
             };
-            let is_locked = |h: &&f64| gait_period.is_some_and(|p| locked(**h, p));
+
             let log = ProgressLog::resume(
                 &dir.progress(),
                 crate::cmd::train::header(&dir.read_config()?),
@@ -69,6 +73,17 @@ pub fn measure(p: &Profile, l: &Layout, evals: &[super::summary::MethodEval]) ->
             )?;
             let raw = log.column("Metrics/CycleLengthRaw").unwrap_or_default();
             let accepted = log.column("Metrics/CycleLength").unwrap_or_default();
+            // The gait period of each episode's policy: the next periodic evaluation's H.
+            let mut reference = log.column("Eval/CycleLength").unwrap_or_default();
+            let mut next = gait_period.unwrap_or(f64::NAN);
+            for h in reference.iter_mut().rev() {
+                if h.is_finite() {
+                    next = *h;
+                }
+                *h = next;
+            }
+            let count_locked =
+                |hs: &[f64]| hs.iter().zip(&reference).filter(|(h, p)| p.is_finite() && locked(**h, **p)).count();
             let eval_h: Vec<usize> = method
                 .and_then(|m| m.runs.iter().find(|(s, _)| *s == seed))
                 .map(|(_, r): &(u64, EvalReport)| r.rollouts.iter().map(|r| r.cycle_length).collect())
@@ -78,8 +93,8 @@ pub fn measure(p: &Profile, l: &Layout, evals: &[super::summary::MethodEval]) ->
                 seed,
                 gait_period,
                 episodes: accepted.len(),
-                raw_locked: raw.iter().filter(is_locked).count(),
-                accepted_locked: accepted.iter().filter(is_locked).count(),
+                raw_locked: count_locked(&raw),
+                accepted_locked: count_locked(&accepted),
                 held: raw.iter().zip(&accepted).filter(|(r, a)| r != a).count(),
                 eval_off: eval_h.iter().filter(|&&h| gait_period.is_some_and(|p| (h as f64 - p).abs() > 1.0)).count(),
                 eval_h,

@@ -422,7 +422,13 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::Claim])
     });
     d.push(Block::Heading(2, "The gait's cycle".into()));
     d.push(Block::Para(
-        "The lift cost compares the lift half a cycle apart, so its cycle H must be the gait's own stroke, the one          the quadruped transfer plays. Per method: the training episodes, the share whose raw H (the episode's own          estimate) and whose accepted H (after the run's tracker) is an integer ratio away from the period          `record-gait` finds for the final policy (a harmonic or subharmonic lock; a gradual change of stroke over          training is none), the share where the tracker held the earlier H, the recorded gait periods, the          evaluation rollouts' H, and how many of those are more than one step from the gait period."
+        "The lift cost compares the lift half a cycle apart, so its cycle H must be the gait's own cycle, the \
+         one the quadruped transfer plays. Per method: the training episodes; the share whose raw H (the \
+         episode's own estimate) and whose accepted H (after the run's tracker) is an integer ratio away from \
+         the gait period of the policy at the time (the H of the next periodic mean-action evaluation): a \
+         harmonic or subharmonic lock, while a gradual change of stroke is none; the share where the tracker \
+         held the earlier H; the periods `record-gait` finds for the final policies; the final evaluation \
+         rollouts' H; and how many of those are more than one step from their policy's recorded period."
             .into(),
     ));
     d.push(Block::Table {
