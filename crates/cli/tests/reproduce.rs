@@ -63,7 +63,8 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
         }
     }
     // Every evaluation rollout used the gait's own cycle: its H is within one step of the period
-    // `record-gait` finds for the same policy. The policy trained from scratch for four episodes
+    // `record-gait` finds for the same policy on another record (its own env seed), that is of
+    // the H that period gives, ⌊T⌋. The policy trained from scratch for four episodes
     // has no gait yet; it is held to this only where its recorded cycle closes.
     for seed in [0, 1] {
         for p in PRESETS {
@@ -72,7 +73,7 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
             let o = safeswim(&["record-gait", run.to_str().unwrap(), "--out", gait.to_str().unwrap()]);
             assert!(o.status.success(), "{}", text(&o));
             let primitive: serde_json::Value = serde_json::from_str(&read(&gait)).unwrap();
-            let period = primitive["period_s"].as_f64().unwrap() * 20.0;
+            let period = (primitive["period_s"].as_f64().unwrap() * 20.0).floor();
             if p == "acppo-pid-no-il" && primitive["closure_error_rad"].as_f64().unwrap() > 0.05 {
                 continue;
             }

@@ -260,12 +260,12 @@ fn periodicity_error(q: &[JointPair], start: f64, period: f64) -> f64 {
 
 /// Finds the steady cycle of a command trajectory and returns it as a primitive.
 ///
-/// 1. The gait's cycle by the same rule the cost uses ([`GaitCycleDetector`] with `detection`,
-///    on the commands alone): its refined period gives the first estimate `T₀`.
-/// 2. `T` (within ±10 % of `T₀`, in 0.1 % steps) and the cycle start `s` (in the later half,
-///    where a policy that starts from rest has settled) are chosen to minimise the periodicity
-///    error RMS|q(s + τ + T) − q(s + τ)| over the cycle: the cycle that repeats best, so the
-///    replayed loop closes.
+/// 1. The period `T` is the gait's cycle by the same rule the cost uses ([`GaitCycleDetector`]
+///    with `detection`, on the commands alone): its refined period, so the quadruped's
+///    half-cycle offset and the lift cost's `H` come from one number for one record.
+/// 2. The cycle start `s` (in the later half, where a policy that starts from rest has settled)
+///    is chosen to minimise the periodicity error RMS|q(s + τ + T) − q(s + τ)| over the cycle:
+///    the cycle that repeats best, so the replayed loop closes.
 /// 3. The cycle is resampled at `⌈T · f_s⌉` points by linear interpolation.
 pub fn extract_cycle(
     commands: &[JointPair],
@@ -287,31 +287,26 @@ pub fn extract_cycle(
             detection.min_command_amplitude_rad
         )));
     }
-    let t0 = cycle.period; // samples
-    let longest = 1.1 * t0;
-    if (n as f64) < 2.0 * longest + 2.0 {
+    let period = cycle.period; // samples
+    if (n as f64) < 2.0 * period + 2.0 {
         return Err(PrimitiveError::NoCycle(format!(
             "{n} commands hold fewer than two cycles of {:.2} s",
-            t0 / rate_hz
+            period / rate_hz
         )));
     }
-    let first_start = (n / 2) as f64;
-    let last_start = (n - 1) as f64 - 2.0 * longest;
-    let first_start = first_start.min(last_start).max(0.0);
-    let mut choice = (f64::INFINITY, t0, first_start);
-    for j in -100..=100 {
-        let period = t0 * (1.0 + 0.001 * j as f64);
-        let mut s = first_start;
-        while s <= last_start {
-            let e = periodicity_error(commands, s, period);
-            // Later starts win ties: the policy has had longer to settle.
-            if e <= choice.0 {
-                choice = (e, period, s);
-            }
-            s += 1.0;
+    let last_start = (n - 1) as f64 - 2.0 * period;
+    let first_start = ((n / 2) as f64).min(last_start).max(0.0);
+    let mut choice = (f64::INFINITY, first_start);
+    let mut s = first_start;
+    while s <= last_start {
+        let e = periodicity_error(commands, s, period);
+        // Later starts win ties: the policy has had longer to settle.
+        if e <= choice.0 {
+            choice = (e, s);
         }
+        s += 1.0;
     }
-    let (error, period, start) = choice;
+    let (error, start) = choice;
     let samples = period.ceil() as usize;
     let setpoints = (0..samples).map(|k| sample(commands, start + k as f64 * period / samples as f64)).collect();
     Ok(GaitPrimitive::new(source, period / rate_hz, error, setpoints))

@@ -6,8 +6,9 @@
 //! training episodes whose raw and accepted `H` (`progress.csv`) are an integer ratio away from
 //! it (a harmonic or subharmonic lock; a gradual change of stroke is not one). The final
 //! evaluation rollouts are held against the period of the final policy as `record-gait` finds
-//! it (one inference episode, [`crate::cmd::record_gait::record_run`]): how many are more than
-//! one step off.
+//! it on a record of its own (one inference episode on another env seed than the evaluation's,
+//! [`crate::cmd::record_gait::record_run`]): how many have an `H` more than one step from the
+//! `H` that period gives, `⌊T⌋`.
 
 use super::profile::Profile;
 use super::Layout;
@@ -39,8 +40,13 @@ pub struct RunCycles {
     pub held: usize,
     /// The evaluation rollouts' `H`.
     pub eval_h: Vec<usize>,
-    /// Evaluation rollouts whose `H` is more than one step from `gait_period`.
+    /// Evaluation rollouts whose `H` is more than one step from `⌊gait_period⌋`.
     pub eval_off: usize,
+}
+
+/// Whether a cycle length `h` is more than one step from the one a period `p` gives, `⌊p⌋`.
+fn off(h: usize, p: f64) -> bool {
+    (h as f64 - p.floor()).abs() > 1.0
 }
 
 /// Whether `h` is locked onto a multiple or a sub-multiple of `period`.
@@ -58,7 +64,8 @@ pub fn measure(p: &Profile, l: &Layout, evals: &[super::summary::MethodEval]) ->
             let root = l.run(preset, seed);
             let dir = RunDir::at(&root);
             let rate = dir.read_params()?.timing.control_rate_hz as f64;
-            let gait_period = match crate::cmd::record_gait::record_run(&root, p.eval.seed) {
+            // Another seed than the evaluation's: an independent record of the same policy.
+            let gait_period = match crate::cmd::record_gait::record_run(&root, p.eval.seed.wrapping_add(1)) {
                 Ok(g) => Some(g.period_s * rate),
                 Err(e) => {
                     tracing::warn!("{}: no gait period to hold its cycles against: {e:#}", root.display());
@@ -96,7 +103,7 @@ pub fn measure(p: &Profile, l: &Layout, evals: &[super::summary::MethodEval]) ->
                 raw_locked: count_locked(&raw),
                 accepted_locked: count_locked(&accepted),
                 held: raw.iter().zip(&accepted).filter(|(r, a)| r != a).count(),
-                eval_off: eval_h.iter().filter(|&&h| gait_period.is_some_and(|p| (h as f64 - p).abs() > 1.0)).count(),
+                eval_off: eval_h.iter().filter(|&&h| gait_period.is_some_and(|p| off(h, p))).count(),
                 eval_h,
             });
         }
@@ -167,7 +174,7 @@ mod tests {
             raw_locked,
             accepted_locked: 0,
             held: raw_locked,
-            eval_off: eval_h.iter().filter(|&&h| (h as f64 - 37.6).abs() > 1.0).count(),
+            eval_off: eval_h.iter().filter(|&&h| off(h, 37.6)).count(),
             eval_h,
         };
         let rows = rows(&[run(0, 4, vec![37, 37]), run(1, 0, vec![38, 75])], &["cppo-pid".into()]);

@@ -428,7 +428,8 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::Claim])
          the gait period of the policy at the time (the H of the next periodic mean-action evaluation): a \
          harmonic or subharmonic lock, while a gradual change of stroke is none; the share where the tracker \
          held the earlier H; the periods `record-gait` finds for the final policies; the final evaluation \
-         rollouts' H; and how many of those are more than one step from their policy's recorded period."
+         rollouts' H; and how many of those are more than one step from the H their policy's recorded period \
+         T gives, ⌊T⌋ (`record-gait` on an env seed of its own)."
             .into(),
     ));
     d.push(Block::Table {
