@@ -10,7 +10,7 @@ Importing the package registers with Gymnasium:
 ``safeswim.vector.TowingTankVec(n)`` steps n towing tanks in one native call;
 ``safeswim.omnisafe`` (imports OmniSafe when imported itself) registers an OmniSafe ``CMDP``.
 
-The per-step cost is causal: the cycle length ``H`` comes from the recent Fz history
+The per-step cost is causal: the cycle length ``H`` comes from the recent joint commands and Fz
 (``info["cycle_steps"]``), while the trainer of the Rust side detects ``H`` once over the whole
 episode (:func:`safeswim.envs.episode_cost`). On a steady gait the two agree after the warm-up.
 """
