@@ -425,7 +425,8 @@ fn confidence(d: f64) -> f64 {
 /// longer period must pass the within-record rule with twice the margin (`1 − D` at the new
 /// period at least `1/(1 − 2·margin)` times that at the old one), a shorter one must repeat
 /// within half the margin of the old. Otherwise the old period, re-measured on the record,
-/// stays. Gradual changes and jumps by other ratios are accepted as they come.
+/// stays. Gradual changes and jumps by other ratios are accepted as they come. With the
+/// spectral rules (`dominant`, `fundamental`) every estimate is accepted, as before the tracker.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct CycleTracker {
     /// The last accepted period (steps, fractional); `None` before the first detection.
@@ -452,9 +453,11 @@ impl CycleTracker {
         commands: &[JointPair],
     ) -> Result<TrackedCycle, SpectrumError> {
         let raw = detector.detect(fz, commands)?;
+        // The paper's spectral rules stay what they were, episode by episode, for comparison.
+        let tracks = detector.cfg.method == CycleMethod::Periodicity;
         let (accepted, held) = match self.accepted {
-            Some(previous) => detector.reconcile(&raw, previous, commands),
-            None => (raw, false),
+            Some(previous) if tracks => detector.reconcile(&raw, previous, commands),
+            _ => (raw, false),
         };
         self.accepted = Some(accepted.period);
         Ok(TrackedCycle { raw, accepted, held })

@@ -252,6 +252,13 @@ fn the_tracker_holds_a_jump_without_evidence_and_follows_one_with_it() {
     let t = tracker.track(&mut det, &faster, &[]).unwrap();
     assert!(!t.held);
     assert_h(t.accepted.period_steps, 33.0, "faster");
+    // The spectral rules are not tracked: the same unsupported jump is taken as it comes.
+    let spectral = CycleDetectionConfig { method: CycleMethod::Fundamental, ..lift };
+    let mut det = GaitCycleDetector::new(spectral);
+    let mut tracker = CycleTracker { accepted: Some(period / 2.0) };
+    let t = tracker.track(&mut det, &steady, &[]).unwrap();
+    assert!(!t.held && t.accepted.period == t.raw.period, "{t:?}");
+    assert_h(t.accepted.period_steps, period, "fundamental");
 }
 
 #[test]
