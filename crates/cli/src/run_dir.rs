@@ -113,6 +113,16 @@ impl RunDir {
         PpoConfig::from_toml(&text).with_context(|| format!("malformed {}", p.display()))
     }
 
+    /// Reads the first `episodes` rows of `progress.csv`, whose columns must be the ones this
+    /// build writes for the run's configuration.
+    pub fn read_progress(&self, episodes: usize) -> Result<crate::progress::ProgressLog> {
+        crate::progress::ProgressLog::resume(
+            &self.progress(),
+            crate::cmd::train::header(&self.read_config()?),
+            episodes,
+        )
+    }
+
     /// Reads the resolved simulator parameters.
     pub fn read_params(&self) -> Result<TowingTankParams> {
         Ok(TowingTankParams::load(&self.params())?)

@@ -286,7 +286,7 @@ impl GaitCycleDetector {
         if n < MIN_SAMPLES {
             return Err(SpectrumError::TooShort { len: n, min: MIN_SAMPLES });
         }
-        let start = ((n as f64 * self.cfg.settle_fraction) as usize).min(n);
+        let start = self.cfg.settle_start(n);
         if self.cfg.method != CycleMethod::Periodicity {
             // The paper's spectral rules, on the lift alone; the time-domain figures are reported.
             let est = self.spectral.detect(fz)?;

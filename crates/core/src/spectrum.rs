@@ -153,6 +153,12 @@ impl Default for CycleDetectionConfig {
 }
 
 impl CycleDetectionConfig {
+    /// The first step of a record of `n` steps that the time-domain check and the closure
+    /// error look at: after the `settle_fraction` left for a start from rest.
+    pub fn settle_start(&self, n: usize) -> usize {
+        ((n as f64 * self.settle_fraction) as usize).min(n)
+    }
+
     /// Checks that the rates and band make sense: positive finite `sample_rate_hz`,
     /// `0 ≤ min_hz < max_hz`, finite `drift_cutoff_hz ≥ 0`, `zero_pad_factor ≥ 1`,
     /// `harmonics ≥ 1`, `0 < min_line_fraction ≤ 1` and `min_line_snr ≥ 1`.

@@ -184,7 +184,7 @@ impl GaitRecord {
                 Ok(c) => (c.frequency_hz, c.period_steps, c.confidence, c.closure_error_rad),
                 Err(_) => {
                     let h = cycle_length(control_rate_hz, fallback_hz);
-                    let start = (fz.len() as f64 * cfg.settle_fraction) as usize;
+                    let start = cfg.settle_start(fz.len());
                     (fallback_hz, h, 0.0, safeswim_core::cycle::closure_error(&self.command, h, start))
                 }
             };

@@ -100,7 +100,7 @@ impl CostModel {
 
     fn fallback(&self, fz: &[f64], commands: &[JointPair]) -> EpisodeCost {
         let h = self.fallback_period_steps;
-        let start = (fz.len() as f64 * self.detector.config().settle_fraction) as usize;
+        let start = self.detector.config().settle_start(fz.len());
         EpisodeCost {
             period_steps: h,
             raw_period_steps: h,

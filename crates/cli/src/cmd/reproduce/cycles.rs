@@ -12,7 +12,6 @@
 
 use super::profile::Profile;
 use super::Layout;
-use crate::progress::ProgressLog;
 use crate::run_dir::RunDir;
 use anyhow::Result;
 use safeswim_core::cycle::integer_ratio;
@@ -73,11 +72,7 @@ pub fn measure(p: &Profile, l: &Layout, evals: &[super::summary::MethodEval]) ->
                 }
             };
 
-            let log = ProgressLog::resume(
-                &dir.progress(),
-                crate::cmd::train::header(&dir.read_config()?),
-                p.train.episodes as usize,
-            )?;
+            let log = dir.read_progress(p.train.episodes as usize)?;
             let raw = log.column("Metrics/CycleLengthRaw").unwrap_or_default();
             let accepted = log.column("Metrics/CycleLength").unwrap_or_default();
             // The gait period of each episode's policy: the next periodic evaluation's H.

@@ -3,12 +3,10 @@
 
 use super::summary::{label, Results};
 use super::Layout;
-use crate::cmd::train::header;
 use crate::plot::{
     write_band_panels, write_bar_panels, write_panels, write_scatter, BandPanel, BandSeries, BarPanel, BarSeries,
     Panel, Series, PALETTE,
 };
-use crate::progress::ProgressLog;
 use crate::run_dir::RunDir;
 use anyhow::Result;
 use safeswim_core::stats::{self, Aggregate, BootstrapConfig};
@@ -44,11 +42,7 @@ fn curves(r: &Results, l: &Layout, method: &str, columns: &[&str]) -> Result<Vec
     let mut logs = Vec::new();
     for &seed in &r.profile.train.seeds {
         let dir = RunDir::at(&l.run(preset, seed));
-        logs.push(ProgressLog::resume(
-            &dir.progress(),
-            header(&dir.read_config()?),
-            r.profile.train.episodes as usize,
-        )?);
+        logs.push(dir.read_progress(r.profile.train.episodes as usize)?);
     }
     let mut out = Vec::new();
     for &column in columns {

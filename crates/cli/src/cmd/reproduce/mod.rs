@@ -29,7 +29,6 @@ use crate::cmd::record_gait::{record_run, record_sinusoid};
 use crate::cmd::robustness;
 use crate::cmd::sweep::manifest::Sweep;
 use crate::cmd::swim::{swim_trials, write_outputs, SwimReport};
-use crate::cmd::train::header;
 use crate::output::{ensure_dir, write_json};
 use crate::run_dir::RunDir;
 use anyhow::{bail, Context, Result};
@@ -490,11 +489,7 @@ fn settle_runs(p: &Profile, l: &Layout, cost_limit: f64) -> Result<Vec<(String, 
     for preset in p.presets()? {
         for &seed in &p.train.seeds {
             let dir = RunDir::at(&l.run(preset, seed));
-            let log = crate::progress::ProgressLog::resume(
-                &dir.progress(),
-                header(&dir.read_config()?),
-                p.train.episodes as usize,
-            )?;
+            let log = dir.read_progress(p.train.episodes as usize)?;
             out.push((preset.name().to_string(), seed, settle::assess_log(&log, cost_limit)));
         }
     }

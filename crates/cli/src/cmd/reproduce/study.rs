@@ -5,8 +5,6 @@
 //! run was trained with.
 
 use super::summary::{interval, seed_summary};
-use crate::cmd::train::header;
-use crate::progress::ProgressLog;
 use crate::report::Block;
 use crate::run_dir::RunDir;
 use anyhow::{Context, Result};
@@ -39,8 +37,7 @@ pub struct StudyResult {
 
 /// λ of every constraint after the last episode of the run in `dir`.
 pub fn final_lambdas(dir: &RunDir, episodes: u64, second: &str) -> Result<[f64; 2]> {
-    let cfg = dir.read_config()?;
-    let log = ProgressLog::resume(&dir.progress(), header(&cfg), episodes as usize)?;
+    let log = dir.read_progress(episodes as usize)?;
     let last = |name: &str| -> Result<f64> {
         let col = format!("Metrics/LagrangeMultiplier/{name}");
         log.column(&col).and_then(|c| c.last().copied()).with_context(|| format!("{}: no {col}", dir.root().display()))
