@@ -63,6 +63,47 @@ pub enum AsymCondition {
     Normalized,
 }
 
+/// The trust region of the cycle surrogate: which steps of a cycle stop pulling its geometric
+/// ratio `ρ̃_p`. With `x_t = log ρ_t`, `s_t = sign(A_t)` and `S_p = sign(Ā_p)`, a step enters
+/// `log ρ̃_p` as (see [`crate::ppo::loss`] and docs/decisions.md):
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CycleClip {
+    /// `clip(x_t, −ε_p, ε_p)`: the paper's printed gradient, `1{|ι_t| ≤ ε_p}`. Every step is
+    /// held once its log-ratio moved by more than ε_p either way (default).
+    TwoSided,
+    /// `S_p·min(S_p x_t, ε_p)`: GMPO's one sign per sequence, here per cycle. A step is held
+    /// once it moved by ε_p in the direction the cycle's mean advantage pushes it.
+    CycleSign,
+    /// `s_t·min(s_t x_t, ε_p)`: the paper's formula for `ρ̃_p` read literally, with each step's
+    /// own sign. A step whose sign differs from `Ā_p`'s is pushed away from its clip and is
+    /// never held.
+    Literal,
+}
+
+/// When the update's KL early stop looks at the approximate KL.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KlStop {
+    /// Before every minibatch's step: a minibatch whose KL from the old policy exceeds
+    /// `1.5 × target_kl` does not step the policy and ends the update (Stable-Baselines3's
+    /// rule; default).
+    Minibatch,
+    /// After every epoch: the epoch's mean KL over its minibatches against `target_kl`
+    /// (OmniSafe's rule); an epoch always runs to its end.
+    Epoch,
+}
+
+/// Whether the policy's log-std is trained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyStd {
+    /// Held at `network.log_std_init` for the whole run (default; docs/decisions.md).
+    Fixed,
+    /// Trained by the actor's Adam like every other weight.
+    Learned,
+}
+
 /// Which implementation computes the PPO update. Both give the same update up to
 /// floating-point reassociation (the exactness tests hold them to 1e-5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -147,13 +188,19 @@ pub struct PpoConfig {
     pub cycle_eps: f64,
     /// Weight `α` of the step surrogate in `α·L_step + (1−α)·L_cyc`. Default: 0.2.
     pub cycle_alpha: f64,
-    /// Entropy bonus coefficient. Default: 0 (the log-std is learned; no bonus, as OmniSafe).
+    /// The cycle surrogate's trust region. Default: `two_sided` (the paper's printed gradient).
+    pub cycle_clip: CycleClip,
+    /// Entropy bonus coefficient. Default: 0 (no bonus, as OmniSafe).
     pub entropy_coef: f64,
-    /// Stop the update's epochs once the mean approximate KL of an epoch exceeds this.
+    /// Whether the policy's log-std is trained. Default: `fixed` (docs/decisions.md).
+    pub policy_std: PolicyStd,
+    /// Early stop of the update on the approximate KL from the old policy (Schulman's k3).
     /// Default: 0.02 (OmniSafe's `target_kl`). With the small exploration σ a policy step moves
     /// the log-probabilities a lot (KL ≈ Δμ²/2σ²), and without this stop ten epochs drove the
     /// KL to 0.2–0.9 and the clip fraction above 0.4 on the simulator.
     pub target_kl: Option<f64>,
+    /// Where the KL stop looks. Default: `minibatch`.
+    pub kl_stop: KlStop,
     /// Actor learning rate. Default: 1e-4 (3e-4 gave first-epoch KLs of 0.04–0.15 at σ ≈ 0.03).
     pub actor_lr: f64,
     /// Learning rate of every critic (reward and costs). Default: 1e-3.
@@ -214,8 +261,11 @@ impl Default for PpoConfig {
             asym_condition: AsymCondition::Raw,
             cycle_eps: 0.4,
             cycle_alpha: 0.2,
+            cycle_clip: CycleClip::TwoSided,
             entropy_coef: 0.0,
+            policy_std: PolicyStd::Fixed,
             target_kl: Some(0.02),
+            kl_stop: KlStop::Minibatch,
             actor_lr: 1e-4,
             critic_lr: 1e-3,
             max_grad_norm: Some(0.5),
@@ -287,6 +337,7 @@ impl PpoConfig {
         check(self.fallback_period_steps >= 2, "fallback_period_steps", "must be ≥ 2")?;
         self.cycle_detection.validate().map_err(|e| invalid("cycle_detection", e.to_string()))?;
         self.pid.validate()?;
+        check(self.pid.margin <= self.cost_limit, "pid.margin", "must not exceed cost_limit")?;
         constraint::validate(&self.constraints)?;
         self.network.validate()?;
         self.imitation.validate()?;

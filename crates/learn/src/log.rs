@@ -6,8 +6,8 @@
 //! The unsuffixed cost columns (`Metrics/EpCost`, `Metrics/LagrangeMultiplier`, `PID/Error`,
 //! `Eval/EpAvgCost`, …) are the first (lift) constraint's, as in OmniSafe. A run with several
 //! constraints adds, for every constraint `<name>` (the lift's included), `Metrics/EpCost/<name>`,
-//! `Metrics/EpAvgCost/<name>`, `Metrics/LagrangeMultiplier/<name>`, `PID/Error/<name>` and
-//! `Eval/EpAvgCost/<name>`.
+//! `Metrics/EpAvgCost/<name>`, `Metrics/LagrangeMultiplier/<name>`, `PID/Error/<name>`,
+//! `PID/P/<name>`, `PID/I/<name>`, `PID/D/<name>` and `Eval/EpAvgCost/<name>`.
 
 use serde::{Deserialize, Serialize};
 
@@ -43,8 +43,12 @@ pub struct EpisodeLog {
     pub cycle_frequency_hz: f64,
     /// Whether the cycle was detected rather than the fallback (`Metrics/CycleDetected`).
     pub cycle_detected: bool,
-    /// PID error `J_C − d` (`PID/Error`).
+    /// PID error `J_C − (d − δ)` (`PID/Error`).
     pub pid_error: f64,
+    /// What the PID's proportional, integral and derivative terms add to λ (`PID/P`, `PID/I`,
+    /// `PID/D`; see [`crate::pid::PidTerms::contributions`]); NaN without a PID.
+    #[serde(default)]
+    pub pid_terms: [f64; 3],
     /// Actor loss (`Loss/Loss_pi`).
     pub loss_pi: f64,
     /// Step surrogate (`Loss/Loss_step`).
@@ -72,6 +76,15 @@ pub struct EpisodeLog {
     pub high_clip_fraction: f64,
     /// Approximate KL of the last epoch (`Train/KL`).
     pub approx_kl: f64,
+    /// Largest minibatch KL of the update (`Train/KLMax`).
+    #[serde(default)]
+    pub kl_max: f64,
+    /// Share of the update's minibatches with a KL above 0.05 (`Train/LargeKLShare`).
+    #[serde(default)]
+    pub kl_over_share: f64,
+    /// The KL stop ended the update early (`Train/StoppedEarly`, 0 or 1).
+    #[serde(default)]
+    pub stopped_early: bool,
     /// Epochs run (`Train/StopIter`).
     pub epochs: usize,
     /// Policy entropy (`Train/Entropy`).
@@ -103,8 +116,11 @@ pub struct ConstraintLog {
     pub ep_avg_cost: f64,
     /// Its multiplier λ_i used by the update.
     pub lagrange_multiplier: f64,
-    /// `J_C,i − d_i` (NaN for a constraint that only monitors).
+    /// `J_C,i − (d_i − δ_i)` (NaN for a constraint that only monitors).
     pub pid_error: f64,
+    /// Its PID's P, I and D contributions to λ_i (NaN without a PID).
+    #[serde(default)]
+    pub pid_terms: [f64; 3],
     /// Average cost of the mean-action evaluation episode (NaN without one).
     pub eval_ep_avg_cost: f64,
 }
@@ -126,6 +142,9 @@ impl EpisodeLog {
             ("Metrics/CycleConfidence", self.cycle_confidence),
             ("Metrics/CycleClosure", self.cycle_closure_rad),
             ("PID/Error", self.pid_error),
+            ("PID/P", self.pid_terms[0]),
+            ("PID/I", self.pid_terms[1]),
+            ("PID/D", self.pid_terms[2]),
             ("Eval/EpRet", self.eval_ep_ret),
             ("Eval/EpCost", self.eval_ep_cost),
             ("Eval/EpAvgCost", self.eval_ep_avg_cost),
@@ -138,6 +157,9 @@ impl EpisodeLog {
             ("Train/ClipFraction", self.clip_fraction),
             ("Train/HighClipFraction", self.high_clip_fraction),
             ("Train/KL", self.approx_kl),
+            ("Train/KLMax", self.kl_max),
+            ("Train/LargeKLShare", self.kl_over_share),
+            ("Train/StoppedEarly", if self.stopped_early { 1.0 } else { 0.0 }),
             ("Train/StopIter", self.epochs as f64),
             ("Train/Entropy", self.entropy),
             ("Train/PolicyStd", self.policy_std),
@@ -153,6 +175,9 @@ impl EpisodeLog {
                 (format!("Metrics/EpAvgCost/{n}"), c.ep_avg_cost),
                 (format!("Metrics/LagrangeMultiplier/{n}"), c.lagrange_multiplier),
                 (format!("PID/Error/{n}"), c.pid_error),
+                (format!("PID/P/{n}"), c.pid_terms[0]),
+                (format!("PID/I/{n}"), c.pid_terms[1]),
+                (format!("PID/D/{n}"), c.pid_terms[2]),
                 (format!("Eval/EpAvgCost/{n}"), c.eval_ep_avg_cost),
             ]);
         }

@@ -68,8 +68,19 @@ pub struct PidConfig {
     pub d_delay: usize,
     /// Initial λ (and initial integral in the positional form), ≥ 0. Default: 0.
     pub lambda_init: f64,
-    /// Upper bound on λ; none by default.
+    /// Upper bound on λ, where the output saturates. Default: 9 — the actor's advantage
+    /// `Ā^r − λĀ^c` is scaled away by Adam, so λ acts through the cost's share λ/(1 + λ) of its
+    /// direction, and at 9 the reward keeps a tenth: beyond it a larger λ changes little.
     pub lambda_max: Option<f64>,
+    /// Conditional integration: while λ sits at `lambda_max`, a positive error is not
+    /// integrated, so the integral cannot wind up beyond what the output can use and λ leaves
+    /// the bound as soon as the error turns. Default: `true`. (At the lower bound the integral's
+    /// own projection to ≥ 0 applies, as in Stooke et al.; freezing it there too would let the
+    /// noise ratchet it up, since only positive errors would then be integrated.)
+    pub anti_windup: bool,
+    /// Training margin δ ≥ 0 (same unit as the cost): the controller regulates the cost to
+    /// `d − δ`, while the limit d is still what a run is judged against. Default: 0.
+    pub margin: f64,
 }
 
 impl Default for PidConfig {
@@ -83,7 +94,9 @@ impl Default for PidConfig {
             alpha_d: 0.8,
             d_delay: 5,
             lambda_init: 0.0,
-            lambda_max: None,
+            lambda_max: Some(9.0),
+            anti_windup: true,
+            margin: 0.0,
         }
     }
 }
@@ -102,6 +115,8 @@ impl PidConfig {
             d_delay: 10,
             lambda_init: 0.001,
             lambda_max: None,
+            anti_windup: false,
+            margin: 0.0,
         }
     }
 
@@ -127,6 +142,9 @@ impl PidConfig {
         if self.lambda_max.is_some_and(|m| m.is_nan() || m < self.lambda_init) {
             return bad("pid.lambda_max", "must be ≥ lambda_init");
         }
+        if !(self.margin.is_finite() && self.margin >= 0.0) {
+            return bad("pid.margin", "must be finite and ≥ 0");
+        }
         Ok(())
     }
 }
@@ -142,6 +160,9 @@ pub struct PidTerms {
     pub i: f64,
     /// Derivative term before its gain.
     pub d: f64,
+    /// What each term adds to λ (positional: `K_P·P`, `I`, `K_D·D`; incremental: the
+    /// increments `K_P·g`, `K_I·Σg`, `K_D·Δg`), for the log.
+    pub contributions: [f64; 3],
     /// The new λ.
     pub lambda: f64,
 }
@@ -192,16 +213,21 @@ impl PidLagrangian {
     }
 
     /// One update from the episode's average cost per step `j_c` against the limit
-    /// `cost_limit`. A non-finite cost leaves the state unchanged and is an error.
+    /// `cost_limit` (the controller aims at `cost_limit − margin`). A non-finite cost leaves the
+    /// state unchanged and is an error.
     pub fn update(&mut self, j_c: f64, cost_limit: f64) -> Result<PidTerms> {
         if !j_c.is_finite() {
             return Err(LearnError::NonFinite { what: "episode cost", episode: self.updates });
         }
         let c = self.config;
-        let g = j_c - cost_limit;
+        let g = j_c - (cost_limit - c.margin);
+        // Conditional integration: no positive error is integrated while λ is held at its cap.
+        let frozen = c.anti_windup && g > 0.0 && c.lambda_max.is_some_and(|m| self.lambda >= m);
         let terms = match c.form {
             PidForm::Positional => {
-                self.integral = (self.integral + c.ki * g).max(0.0);
+                if !frozen {
+                    self.integral = (self.integral + c.ki * g).max(0.0);
+                }
                 self.p_ema = c.alpha_p * self.p_ema + (1.0 - c.alpha_p) * g;
                 self.cost_ema = c.alpha_d * self.cost_ema + (1.0 - c.alpha_d) * j_c;
                 let oldest = self.cost_history.front().copied().unwrap_or(0.0);
@@ -211,14 +237,18 @@ impl PidLagrangian {
                 while self.cost_history.len() > c.d_delay {
                     self.cost_history.pop_front();
                 }
-                PidTerms { error: g, p: self.p_ema, i: self.integral, d, lambda: 0.0 }
+                let contributions = [c.kp * self.p_ema, self.integral, c.kd * d];
+                PidTerms { error: g, p: self.p_ema, i: self.integral, d, contributions, lambda: 0.0 }
             }
             PidForm::Incremental => {
-                self.integral += g;
+                if !frozen {
+                    self.integral += g;
+                }
                 let d = g - self.prev_error.unwrap_or(g);
                 self.prev_error = Some(g);
-                self.lambda = (self.lambda + c.kp * g + c.ki * self.integral + c.kd * d).max(0.0);
-                PidTerms { error: g, p: g, i: self.integral, d, lambda: 0.0 }
+                let contributions = [c.kp * g, c.ki * self.integral, c.kd * d];
+                self.lambda = (self.lambda + contributions[0] + contributions[1] + contributions[2]).max(0.0);
+                PidTerms { error: g, p: g, i: self.integral, d, contributions, lambda: 0.0 }
             }
         };
         if let Some(max) = c.lambda_max {
@@ -274,5 +304,37 @@ mod tests {
             assert!((0.0..=0.7).contains(&l), "λ = {l}");
         }
         assert!(pid.update(f64::NAN, 0.3).is_err());
+    }
+
+    #[test]
+    fn conditional_integration_stops_the_windup_at_the_cap() {
+        // Integral only (K_I 0.5), cap 0.7. Ten episodes of g = +1, then g = −0.5.
+        let run = |anti_windup| {
+            let cfg = PidConfig { kp: 0.0, kd: 0.0, lambda_max: Some(0.7), anti_windup, ..plain(PidForm::Positional) };
+            let mut pid = PidLagrangian::new(cfg);
+            let costs = std::iter::repeat_n(1.3, 10).chain(std::iter::repeat_n(-0.2, 20));
+            costs.map(|j| pid.update(j, 0.3).unwrap().lambda).collect::<Vec<f64>>()
+        };
+        // With it: I = 0.5, 1.0 (λ reaches the cap), then frozen; after the turn I = 0.75
+        // (λ still 0.7) and 0.5 (λ = 0.5): the cap is left on the second episode.
+        let with = run(true);
+        assert!((with[11] - 0.5).abs() < 1e-12, "{:?}", &with[9..13]);
+        // Without: I = 5 after ten episodes and falls by 0.25 a step: λ stays at 0.7 until
+        // I < 0.7, 18 episodes after the turn.
+        let without = run(false);
+        assert_eq!(without[10 + 16], 0.7);
+        assert!(without[10 + 17] < 0.7, "{:?}", &without[24..]);
+    }
+
+    #[test]
+    fn the_margin_moves_the_setpoint_not_the_limit() {
+        let cfg = PidConfig { margin: 0.05, ..plain(PidForm::Positional) };
+        let mut pid = PidLagrangian::new(cfg);
+        let t = pid.update(0.28, 0.3).unwrap();
+        assert!((t.error - 0.03).abs() < 1e-15, "g = J − (d − δ) = 0.28 − 0.25: {}", t.error);
+        assert!(PidConfig { margin: -0.1, ..PidConfig::default() }.validate().is_err());
+        // The contributions add up to λ.
+        let t = pid.update(0.5, 0.3).unwrap();
+        assert!((t.contributions.iter().sum::<f64>() - t.lambda).abs() < 1e-12);
     }
 }

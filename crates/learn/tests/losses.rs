@@ -4,7 +4,7 @@
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use safeswim_learn::config::StepClip;
+use safeswim_learn::config::{CycleClip, StepClip};
 use safeswim_learn::ppo::loss::{constant, cycle_surrogate, step_surrogate, upper_bounds};
 
 fn t1(v: &[f64], dev: &Device) -> Tensor<1> {
@@ -72,9 +72,13 @@ fn with_several_constraints_the_bound_widens_only_where_no_cost_advantage_is_pos
     assert_eq!(upper_bounds(StepClip::Conditional, 0.2, 0.28, 10, 10, &ar, &none), vec![1.28, 1.28, 1.28, 1.28, 1.2]);
 }
 
-fn cycle_loss(log_ratio: &[f64], adv: &[f64], h: usize, eps_p: f64) -> Option<f64> {
+fn cycle_loss_in(form: CycleClip, log_ratio: &[f64], adv: &[f64], h: usize, eps_p: f64) -> Option<f64> {
     let dev = Device::flex();
-    cycle_surrogate(t1(log_ratio, &dev), t1(&vec![0.0; adv.len()], &dev), adv, h, eps_p).map(scalar)
+    cycle_surrogate(t1(log_ratio, &dev), t1(&vec![0.0; adv.len()], &dev), adv, h, eps_p, form).map(scalar)
+}
+
+fn cycle_loss(log_ratio: &[f64], adv: &[f64], h: usize, eps_p: f64) -> Option<f64> {
+    cycle_loss_in(CycleClip::Literal, log_ratio, adv, h, eps_p)
 }
 
 #[test]
@@ -107,11 +111,15 @@ fn cycle_loss_averages_whole_cycles_and_ignores_the_partial_tail() {
 }
 
 fn cycle_loss_and_grad(x: &[f64], adv: &[f64], h: usize) -> (f64, Vec<f64>) {
+    cycle_loss_and_grad_in(CycleClip::Literal, x, adv, h)
+}
+
+fn cycle_loss_and_grad_in(form: CycleClip, x: &[f64], adv: &[f64], h: usize) -> (f64, Vec<f64>) {
     let dev = Device::flex().autodiff();
     let xs: Vec<f32> = x.iter().map(|&v| v as f32).collect();
     let leaf = Tensor::<1>::from_data(TensorData::new(xs, [x.len()]), &dev).require_grad();
     let old = Tensor::<1>::zeros([x.len()], &dev);
-    let loss = cycle_surrogate(leaf.clone(), old, adv, h, 0.4).unwrap();
+    let loss = cycle_surrogate(leaf.clone(), old, adv, h, 0.4, form).unwrap();
     let value = loss.clone().into_scalar::<f32>() as f64;
     let grads = loss.backward();
     let g = leaf.grad(&grads).unwrap().into_data().convert::<f32>().try_to_vec::<f32>().unwrap();
@@ -155,7 +163,8 @@ fn descent_direction_of_the_cycle_loss_agrees_with_the_cycle_advantage() {
         let theta = Tensor::<1>::from_data(TensorData::new(theta0.clone(), [d]), &dev).require_grad();
         let logp = features.clone().matmul(theta.clone().reshape([d, 1])).reshape([h]);
         let logp_old = features.matmul(Tensor::<1>::from_data(TensorData::new(theta0, [d]), &dev).reshape([d, 1]));
-        let loss = cycle_surrogate(logp, logp_old.reshape([h]).detach(), &adv, h, 0.4).unwrap();
+        let form = [CycleClip::TwoSided, CycleClip::CycleSign, CycleClip::Literal][case % 3];
+        let loss = cycle_surrogate(logp, logp_old.reshape([h]).detach(), &adv, h, 0.4, form).unwrap();
         let grads = loss.backward();
         let g_theta = theta.grad(&grads).unwrap().into_data().convert::<f32>().try_to_vec::<f32>().unwrap();
         let g_sum: Vec<f64> = (0..d).map(|j| (0..h).map(|t| phi[t * d + j] as f64).sum()).collect();
@@ -167,5 +176,54 @@ fn descent_direction_of_the_cycle_loss_agrees_with_the_cycle_advantage() {
         if mean_adv.abs() > 1e-3 {
             assert_eq!(proj.signum(), mean_adv.signum(), "case {case}");
         }
+    }
+}
+
+#[test]
+fn every_forms_autodiff_gradient_matches_finite_differences_and_holds_the_right_steps() {
+    // Three cycles of 3 steps, log-ratios away from the kinks at ±0.4. Cycle means of the
+    // advantage: +0.533, +0.233, −0.167 (signs +, +, −).
+    let x = [0.05, -0.12, 0.6, 0.2, -0.7, 0.31, 0.02, -0.25, 0.55];
+    let adv = [0.8, -0.3, 1.1, -0.6, 0.4, 0.9, -1.2, 0.2, 0.5];
+    // Which steps are held (zero gradient), by hand: two-sided where |x| > 0.4; cycle-sign where
+    // S_p·x > 0.4 with S_p the cycle's sign; literal where sign(A_t)·x > 0.4.
+    let held =
+        [(CycleClip::TwoSided, vec![2, 4, 8]), (CycleClip::CycleSign, vec![2]), (CycleClip::Literal, vec![2, 8])];
+    for (form, held) in held {
+        let (_, grad) = cycle_loss_and_grad_in(form, &x, &adv, 3);
+        let h = 1e-2;
+        for i in 0..x.len() {
+            let (mut up, mut dn) = (x, x);
+            up[i] += h;
+            dn[i] -= h;
+            let fd = (cycle_loss_and_grad_in(form, &up, &adv, 3).0 - cycle_loss_and_grad_in(form, &dn, &adv, 3).0)
+                / (2.0 * h);
+            assert!(
+                (fd - grad[i]).abs() < 2e-4 + 1e-3 * fd.abs(),
+                "{form:?} step {i}: autodiff {} vs FD {fd}",
+                grad[i]
+            );
+            assert_eq!(grad[i] == 0.0, held.contains(&i), "{form:?} step {i}: gradient {}", grad[i]);
+        }
+    }
+}
+
+#[test]
+fn a_step_against_its_cycles_sign_is_released_by_the_sources_forms_only() {
+    // One cycle of two steps, Ā_p = (1 − 0.5)/2 = 0.25 > 0. Step 1 has A < 0 but moved up by
+    // 0.5 > ε_p. The literal form holds a step by its own sign: s = −1, s·x = −0.5 < ε_p, so
+    // it keeps pulling step 1 up (kept −1·min(−0.5, 0.4) = 0.5). GMPO's cycle sign (S = +1,
+    // 0.5 ≥ ε_p) and the two-sided clip (|0.5| > ε_p) both release it at 0.4.
+    let (x, adv) = ([0.1, 0.5], [1.0, -0.5]);
+    let loss = |form| cycle_loss_and_grad_in(form, &x, &adv, 2);
+    let (lit, g_lit) = loss(CycleClip::Literal);
+    assert!((lit + 0.25 * (0.3f64).exp()).abs() < 1e-6, "literal: ρ̃ = exp((0.1 + 0.5)/2): {lit}");
+    assert!(g_lit[1] < 0.0, "literal keeps pushing step 1 up: {}", g_lit[1]);
+    for form in [CycleClip::CycleSign, CycleClip::TwoSided] {
+        let (l, g) = loss(form);
+        assert!((l + 0.25 * (0.25f64).exp()).abs() < 1e-6, "{form:?}: ρ̃ = exp((0.1 + 0.4)/2): {l}");
+        assert_eq!(g[1], 0.0, "{form:?} releases step 1");
+        // Step 0 still pulls: −Ā ρ̃ / H.
+        assert!((g[0] + 0.25 * (0.25f64).exp() / 2.0).abs() < 1e-6, "{form:?}: {}", g[0]);
     }
 }

@@ -133,6 +133,17 @@ fn every_presets_losses_and_gradients_equal_burns() {
 }
 
 #[test]
+fn every_cycle_trust_region_agrees_with_burn() {
+    use safeswim_learn::config::CycleClip;
+    for form in [CycleClip::TwoSided, CycleClip::CycleSign, CycleClip::Literal] {
+        // A large actor step first so that some log-ratios leave the clip.
+        let cfg = PpoConfig { cycle_clip: form, cycle_eps: 0.05, ..Preset::AcppoPid.apply(PpoConfig::default()) };
+        compare(&cfg, 23, 0..69, 7);
+        compare(&cfg, 23, 69..138, 8);
+    }
+}
+
+#[test]
 fn a_segment_shorter_than_a_cycle_and_the_entropy_bonus_agree_too() {
     let cfg = PpoConfig { entropy_coef: 0.01, ..Preset::AcppoPid.apply(PpoConfig::default()) };
     compare(&cfg, 100, 100..150, 3);
@@ -164,7 +175,12 @@ fn deltas(before: &Agent, after: &Agent) -> BTreeMap<String, NamedTensor> {
 
 #[test]
 fn a_whole_update_moves_the_weights_as_burns_does() {
-    let cfg = PpoConfig { epochs: 2, target_kl: None, ..Preset::AcppoPid.apply(PpoConfig::default()) };
+    let cfg = PpoConfig {
+        epochs: 2,
+        target_kl: None,
+        policy_std: safeswim_learn::config::PolicyStd::Learned,
+        ..Preset::AcppoPid.apply(PpoConfig::default())
+    };
     let agent = Agent::new(&cfg.network, 7, &training_device());
     let batch = episode(&agent, &cfg, 25, 8);
     let s = UpdateSettings::from_config(&cfg);
@@ -283,4 +299,46 @@ fn a_batch_without_a_target_for_every_cost_critic_is_refused_by_both_engines() {
     let mut opt = optimizers(&cfg, &agent);
     let e = ppo_update(agent, &mut opt, &batch, &s, &mut masks, &mut ChaCha8Rng::seed_from_u64(1)).unwrap_err();
     assert!(e.to_string().contains("1 cost targets"), "{e}");
+}
+
+#[test]
+fn a_fixed_log_std_stays_put_and_the_minibatch_kl_stop_fires_alike_in_both_engines() {
+    use safeswim_learn::config::{KlStop, PolicyStd};
+    // A large step size so that the KL passes 1.5 × target within the update.
+    let base = PpoConfig { epochs: 10, actor_lr: 3e-3, ..Preset::AcppoPid.apply(PpoConfig::default()) };
+    for (std, stop) in [(PolicyStd::Fixed, KlStop::Minibatch), (PolicyStd::Learned, KlStop::Epoch)] {
+        let cfg = PpoConfig { policy_std: std, kl_stop: stop, ..base.clone() };
+        let agent = Agent::new(&cfg.network, 21, &training_device());
+        let batch = episode(&agent, &cfg, 25, 22);
+        let s = UpdateSettings::from_config(&cfg);
+        let mut masks = MaskCache::new(cfg.network.bands(), &training_device());
+        let (mut ob, mut on) = (optimizers(&cfg, &agent), optimizers(&cfg, &agent));
+        let (ab, sb) =
+            ppo_update(agent.clone(), &mut ob, &batch, &s, &mut masks, &mut ChaCha8Rng::seed_from_u64(23)).unwrap();
+        let mut engine = NativeEngine::new(&cfg.network, 1);
+        let (an, sn) = engine.update(agent.clone(), &mut on, &batch, &s, &mut ChaCha8Rng::seed_from_u64(23)).unwrap();
+        let what = format!("{std:?}, {stop:?}");
+        assert_eq!(
+            (sb.minibatches, sb.epochs, sb.stopped_early),
+            (sn.minibatches, sn.epochs, sn.stopped_early),
+            "{what}"
+        );
+        assert!(sn.stopped_early, "{what}: the step size is large enough to trip the stop");
+        let (db, dn) = (deltas(&agent, &ab), deltas(&agent, &an));
+        let moved =
+            |d: &BTreeMap<String, NamedTensor>| d.iter().any(|(k, v)| k.ends_with("log_std") && norm(&v.data) > 0.0);
+        assert_eq!(moved(&db), std == PolicyStd::Learned, "{what}: burn's log-std");
+        assert_eq!(moved(&dn), std == PolicyStd::Learned, "{what}: native log-std");
+        if stop == KlStop::Minibatch {
+            // The minibatch that tripped the stop was measured above 1.5 × target and is the
+            // update's largest; the policy took one step fewer than the minibatches counted.
+            let limit = 1.5 * cfg.target_kl.unwrap();
+            assert!(sn.kl_max > limit && sb.kl_max > limit, "{what}: {} / {}", sn.kl_max, sb.kl_max);
+            assert_eq!(on.policy.steps() + 1, sn.minibatches as u64, "{what}");
+            assert_eq!(ob.policy.steps() + 1, sb.minibatches as u64, "{what}");
+            assert_eq!(on.reward_critic.steps(), sn.minibatches as u64, "{what}: the critics step on it");
+        } else {
+            assert_eq!(on.policy.steps(), sn.minibatches as u64, "{what}");
+        }
+    }
 }

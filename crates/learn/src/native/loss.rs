@@ -2,8 +2,9 @@
 //! outputs, on plain slices: the same formulas as [`crate::ppo::loss`] and
 //! [`crate::nets::PolicyNet::log_prob`], differentiated by hand.
 
+use crate::config::CycleClip;
 use crate::nets::policy::LN_2PI;
-use crate::ppo::sign;
+use crate::ppo::loss::{clip_signs, kept_log_ratio};
 
 /// The actor's part of a segment: its inputs, borrowed from the episode.
 #[derive(Debug, Clone, Copy)]
@@ -20,6 +21,8 @@ pub struct ActorTargets<'a> {
     pub clip_eps: f64,
     /// Cycle loss `(ε_p, α)` with the cycle length, when on.
     pub cycle: Option<(f64, f64, usize)>,
+    /// The cycle loss's trust region.
+    pub cycle_clip: CycleClip,
     /// Entropy bonus coefficient.
     pub entropy_coef: f64,
 }
@@ -90,21 +93,18 @@ pub fn actor_loss(
                 *v *= alpha;
             }
             let cycles = n / period;
+            let signs = clip_signs(t.cycle_clip, &t.adv[..cycles * period], period);
             let mut l_cyc = 0.0;
             for p in 0..cycles {
                 let range = p * period..(p + 1) * period;
                 let mean_adv = t.adv[range.clone()].iter().sum::<f64>() / period as f64;
-                let mut kept_sum = 0.0;
-                for i in range.clone() {
-                    let s = sign(t.adv[i]);
-                    kept_sum += (s * log_ratio[i]).min(eps_p) * s;
-                }
-                let rho = (kept_sum / period as f64).exp();
+                let kept: Vec<(f64, bool)> =
+                    range.clone().map(|i| kept_log_ratio(t.cycle_clip, log_ratio[i], signs[i], eps_p)).collect();
+                let rho = (kept.iter().map(|k| k.0).sum::<f64>() / period as f64).exp();
                 l_cyc += rho * mean_adv;
-                for i in range {
-                    let s = sign(t.adv[i]);
-                    if s * log_ratio[i] < eps_p {
-                        g[i] -= (1.0 - alpha) * mean_adv * rho * s * s / (period * cycles) as f64;
+                for (i, &(_, pulls)) in range.zip(&kept) {
+                    if pulls {
+                        g[i] -= (1.0 - alpha) * mean_adv * rho / (period * cycles) as f64;
                     }
                 }
             }

@@ -7,7 +7,9 @@ use crate::native::loss::{actor_loss, log_prob, value_loss, ActorTargets};
 use crate::native::network::{Layout, NativeNet, NetDims, Tape};
 use crate::net_config::NetworkConfig;
 use crate::optim::{clip_factor, Adam, AdamConfig};
-use crate::ppo::{plan_segments, EpisodeBatch, Optimizers, SegmentLosses, StatsTally, UpdateSettings, UpdateStats};
+use crate::ppo::{
+    approx_kl, plan_segments, EpisodeBatch, Optimizers, SegmentLosses, StatsTally, UpdateSettings, UpdateStats,
+};
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use safeswim_core::{ACT_DIM, OBS_DIM};
@@ -298,13 +300,18 @@ impl NativeEngine {
         self.load(&agent, opt)?;
         let mut segments = plan_segments(batch.len(), batch.period, s.minibatch_steps);
         let mut tally = StatsTally::default();
-        for _ in 0..s.epochs {
+        for epoch in 0..s.epochs {
             segments.shuffle(rng);
+            let mut held = false;
             for seg in &segments {
                 let (losses, log_ratio, norm_pi) = self.train_segment(batch, seg.clone(), s, true);
                 tally.segment(&losses, norm_pi, &log_ratio, &batch.upper[seg.clone()], s.clip_eps);
+                held = s.minibatch_kl_limit().is_some_and(|limit| approx_kl(&log_ratio) > limit);
+                if held {
+                    break;
+                }
             }
-            if tally.end_epoch(s.target_kl) {
+            if tally.end_epoch(s, held, epoch + 1 == s.epochs) {
                 break;
             }
         }
@@ -403,6 +410,7 @@ impl Pass<'_> {
         w.d_out.clear();
         w.d_out.resize(out.len(), 0.0);
         let mut report = WorkerReport::default();
+        let mut held = false;
         match role {
             Role::Policy => {
                 let ls_at = w.net.layout.log_std().unwrap_or(0);
@@ -414,9 +422,12 @@ impl Pass<'_> {
                     upper: &b.upper[seg.clone()],
                     clip_eps: s.clip_eps,
                     cycle: s.cycle.map(|(eps_p, alpha)| (eps_p, alpha, b.period)),
+                    cycle_clip: s.cycle_clip,
                     entropy_coef: s.entropy_coef,
                 };
                 let o = actor_loss(out, log_std, &targets, &mut w.d_out, &mut w.grad[ls_at..ls_at + ACT_DIM]);
+                // Past the KL limit the critics still learn from the minibatch; the policy does not.
+                held = s.minibatch_kl_limit().is_some_and(|limit| approx_kl(&o.log_ratio) > limit);
                 report.loss = o.actor;
                 report.step = o.step;
                 report.cycle = o.cycle;
@@ -432,8 +443,15 @@ impl Pass<'_> {
         }
         debug_assert_eq!(w.d_out.len(), len * if role == Role::Policy { ACT_DIM } else { 1 });
         w.net.backward(&mut w.tape, &w.d_out, &mut w.grad);
+        if self.step && role == Role::Policy && !s.learn_std {
+            // A zero gradient from the first step on: Adam's moments stay zero and the log-std
+            // keeps its value, as burn's step without a gradient does. (Without a step the
+            // gradient stays whole: it is what the exactness tests compare.)
+            let ls_at = w.net.layout.log_std().unwrap_or(0);
+            w.grad[ls_at..ls_at + ACT_DIM].iter_mut().for_each(|g| *g = 0.0);
+        }
         report.grad_norm = w.grad.iter().map(|&g| f64::from(g) * f64::from(g)).sum::<f64>().sqrt();
-        if self.step {
+        if self.step && !held {
             let lr = if role == Role::Policy { s.actor_lr } else { s.critic_lr };
             let factor = clip_factor(report.grad_norm, s.max_grad_norm);
             let Worker { net, grad, adam, .. } = w;

@@ -9,6 +9,7 @@
 //! and stepped by its own Adam.
 
 use crate::agent::Agent;
+use crate::config::{CycleClip, KlStop, PolicyStd};
 use crate::error::Result;
 use crate::nets::params::read_f64;
 use crate::nets::{collect_grads, MaskCache, NamedTensor};
@@ -35,10 +36,16 @@ pub struct UpdateSettings {
     pub clip_eps: f64,
     /// Blend the cycle loss (`Some((ε_p, α))`) or not.
     pub cycle: Option<(f64, f64)>,
+    /// The cycle loss's trust region.
+    pub cycle_clip: CycleClip,
     /// Entropy bonus coefficient.
     pub entropy_coef: f64,
+    /// Train the policy's log-std (else it keeps its value).
+    pub learn_std: bool,
     /// Early stop on approximate KL.
     pub target_kl: Option<f64>,
+    /// Where the KL stop looks.
+    pub kl_stop: KlStop,
     /// Actor step size.
     pub actor_lr: f64,
     /// Critic step size.
@@ -56,14 +63,38 @@ impl UpdateSettings {
             minibatch_steps: cfg.minibatch_steps,
             clip_eps: cfg.clip_eps,
             cycle: cfg.cycle_loss.then_some((cfg.cycle_eps, cfg.cycle_alpha)),
+            cycle_clip: cfg.cycle_clip,
             entropy_coef: cfg.entropy_coef,
+            learn_std: cfg.policy_std == PolicyStd::Learned,
             target_kl: cfg.target_kl,
+            kl_stop: cfg.kl_stop,
             actor_lr: cfg.actor_lr,
             critic_lr: cfg.critic_lr,
             max_grad_norm: cfg.max_grad_norm,
         }
     }
+
+    /// The KL above which a minibatch does not step the policy and ends the update:
+    /// `1.5 × target_kl` with the per-minibatch stop (Stable-Baselines3's factor), else none.
+    pub fn minibatch_kl_limit(&self) -> Option<f64> {
+        match self.kl_stop {
+            KlStop::Minibatch => self.target_kl.map(|k| 1.5 * k),
+            KlStop::Epoch => None,
+        }
+    }
+
+    /// The epoch-mean KL that ends the update after its epoch (the per-epoch stop), else none.
+    fn epoch_kl_limit(&self) -> Option<f64> {
+        match self.kl_stop {
+            KlStop::Epoch => self.target_kl,
+            KlStop::Minibatch => None,
+        }
+    }
 }
+
+/// A minibatch KL above this counts as a large step in [`UpdateStats::kl_over_share`]: a value
+/// fixed apart from any stop's threshold, so learners with different stops compare.
+pub const KL_LARGE: f64 = 0.05;
 
 /// What one episode contributes to its update.
 #[derive(Debug, Clone)]
@@ -115,6 +146,12 @@ pub struct UpdateStats {
     pub clip_fraction: f64,
     /// Mean approximate KL of the last epoch run.
     pub approx_kl: f64,
+    /// Largest minibatch KL of the update (each measured before that minibatch's step).
+    pub kl_max: f64,
+    /// Share of the update's minibatches whose KL exceeds [`KL_LARGE`].
+    pub kl_over_share: f64,
+    /// The KL stop ended the update before its last epoch.
+    pub stopped_early: bool,
     /// Epochs run (fewer than configured after a KL early stop).
     pub epochs: usize,
     /// Mean actor gradient norm before clipping.
@@ -198,11 +235,12 @@ pub struct StatsTally {
     steps: f64,
     kl_sum: f64,
     epoch_segments: usize,
+    kl_over: usize,
 }
 
 impl StatsTally {
     /// Adds one trained segment: its losses, the actor's gradient norm and its log-ratios with
-    /// their upper clip bounds.
+    /// their upper clip bounds. Returns the segment's approximate KL.
     pub fn segment(
         &mut self,
         losses: &SegmentLosses,
@@ -210,13 +248,16 @@ impl StatsTally {
         log_ratio: &[f64],
         upper: &[f64],
         eps: f64,
-    ) {
+    ) -> f64 {
         let ratio: Vec<f64> = log_ratio.iter().map(|l| l.exp()).collect();
         self.clipped_steps += clip_fraction(&ratio, eps, upper) * ratio.len() as f64;
         self.steps += ratio.len() as f64;
-        self.kl_sum += approx_kl(log_ratio);
+        let kl = approx_kl(log_ratio);
+        self.kl_sum += kl;
         self.epoch_segments += 1;
+        self.kl_over += usize::from(kl > KL_LARGE);
         let st = &mut self.stats;
+        st.kl_max = st.kl_max.max(kl);
         st.loss_actor += losses.actor;
         st.loss_step += losses.step;
         st.loss_cycle += losses.cycle.unwrap_or(0.0);
@@ -224,15 +265,20 @@ impl StatsTally {
         st.loss_vc += losses.vc;
         st.grad_norm_actor += grad_norm_actor;
         st.minibatches += 1;
+        kl
     }
 
-    /// Closes an epoch; true when its mean approximate KL exceeds `target_kl` (stop early).
-    pub fn end_epoch(&mut self, target_kl: Option<f64>) -> bool {
+    /// Closes an epoch; true when the update stops here: the minibatch stop fired during it
+    /// (`held`), or its mean approximate KL exceeds the per-epoch limit. `last`: the epoch was
+    /// the configured last one anyway.
+    pub fn end_epoch(&mut self, s: &UpdateSettings, held: bool, last: bool) -> bool {
         self.stats.epochs += 1;
         self.stats.approx_kl = self.kl_sum / self.epoch_segments.max(1) as f64;
         self.kl_sum = 0.0;
         self.epoch_segments = 0;
-        target_kl.is_some_and(|k| self.stats.approx_kl > k)
+        let stop = held || s.epoch_kl_limit().is_some_and(|k| self.stats.approx_kl > k);
+        self.stats.stopped_early = stop && (held || !last);
+        stop
     }
 
     /// The statistics: sums over minibatches turned into means.
@@ -250,6 +296,7 @@ impl StatsTally {
             *v /= m;
         }
         st.clip_fraction = if self.steps > 0.0 { self.clipped_steps / self.steps } else { 0.0 };
+        st.kl_over_share = self.kl_over as f64 / st.minibatches.max(1) as f64;
         st
     }
 }
@@ -305,7 +352,7 @@ fn segment_graph(
     let log_ratio = read_f64(logp.clone().detach() - logp_old.clone(), "log-ratios")?;
     let (l_actor, l_cyc) = match s.cycle {
         Some((eps_p, alpha)) => {
-            match cycle_surrogate(logp, logp_old, &batch.advantages[seg.clone()], batch.period, eps_p) {
+            match cycle_surrogate(logp, logp_old, &batch.advantages[seg.clone()], batch.period, eps_p, s.cycle_clip) {
                 Some(l_cyc) => (l_step.clone().mul_scalar(alpha) + l_cyc.clone().mul_scalar(1.0 - alpha), Some(l_cyc)),
                 None => (l_step.clone(), None),
             }
@@ -384,18 +431,24 @@ pub fn ppo_update(
     let obs_all = episode_observations(batch, &device);
     let mut segments = plan_segments(batch.len(), batch.period, s.minibatch_steps);
     let mut tally = StatsTally::default();
-    for _ in 0..s.epochs {
+    for epoch in 0..s.epochs {
         segments.shuffle(rng);
+        let mut held = false;
         for seg in &segments {
             let g = segment_graph(&agent, &obs_all, batch, seg, s, masks)?;
             let losses = g.losses();
             let mut grads = g.total.backward();
-            let g_pi = GradientsParams::from_module(&mut grads, &agent.policy);
+            let mut g_pi = GradientsParams::from_module(&mut grads, &agent.policy);
+            if !s.learn_std {
+                // No gradient: Adam leaves the parameter as it is.
+                g_pi.remove::<1>(agent.policy.log_std.id);
+            }
             let g_vr = GradientsParams::from_module(&mut grads, &agent.reward_critic);
             let g_vc: Vec<_> = agent.cost_critics().map(|c| GradientsParams::from_module(&mut grads, c)).collect();
             let norm_pi = global_grad_norm(&agent.policy, &g_pi);
             let norm_vr = global_grad_norm(&agent.reward_critic, &g_vr);
             let norm_vc: Vec<f64> = agent.cost_critics().zip(&g_vc).map(|(c, g)| global_grad_norm(c, g)).collect();
+            held = s.minibatch_kl_limit().is_some_and(|limit| approx_kl(&g.log_ratio) > limit);
             let Agent { policy, reward_critic, cost_critic, extra_cost_critics } = agent;
             let clip = |n| clip_factor(n, s.max_grad_norm);
             // One optimiser per cost critic, checked above.
@@ -406,15 +459,20 @@ pub fn ppo_update(
             };
             let cost_critic = step_cost(cost_critic);
             let extra_cost_critics = extra_cost_critics.into_iter().map(&mut step_cost).collect();
+            // Past the KL limit the critics still learn from the minibatch; the policy does not.
+            let policy = if held { policy } else { opt.policy.step(policy, g_pi, clip(norm_pi), s.actor_lr) };
             agent = Agent {
-                policy: opt.policy.step(policy, g_pi, clip(norm_pi), s.actor_lr),
+                policy,
                 reward_critic: opt.reward_critic.step(reward_critic, g_vr, clip(norm_vr), s.critic_lr),
                 cost_critic,
                 extra_cost_critics,
             };
             tally.segment(&losses, norm_pi, &g.log_ratio, &batch.upper[seg.clone()], s.clip_eps);
+            if held {
+                break;
+            }
         }
-        if tally.end_epoch(s.target_kl) {
+        if tally.end_epoch(s, held, epoch + 1 == s.epochs) {
             break;
         }
     }

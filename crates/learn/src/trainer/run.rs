@@ -326,19 +326,21 @@ impl Trainer {
         // 3. λ, one per constraint.
         let mut lambdas = Vec::with_capacity(costs.len());
         let mut pid_errors = Vec::with_capacity(costs.len());
+        let mut pid_terms = Vec::with_capacity(costs.len());
         for ((pid, c), &avg) in self.pids.iter_mut().zip(&self.constraints).zip(&avg_costs) {
-            let (lambda, error) = match self.cfg.cost_handling {
-                _ if !c.is_active() => (0.0, f64::NAN),
+            let (lambda, error, terms) = match self.cfg.cost_handling {
+                _ if !c.is_active() => (0.0, f64::NAN, [f64::NAN; 3]),
                 CostHandling::Lagrangian => {
                     let terms = pid
                         .update(avg, c.limit)
                         .map_err(|_| LearnError::NonFinite { what: "average cost", episode: k })?;
-                    (terms.lambda, terms.error)
+                    (terms.lambda, terms.error, terms.contributions)
                 }
-                _ => (0.0, avg - c.limit),
+                _ => (0.0, avg - c.limit, [f64::NAN; 3]),
             };
             lambdas.push(lambda);
             pid_errors.push(error);
+            pid_terms.push(terms);
         }
 
         // 4. Values and old log-probabilities in one pass per network.
@@ -444,6 +446,7 @@ impl Trainer {
                     ep_avg_cost: avg_costs[i],
                     lagrange_multiplier: lambdas[i],
                     pid_error: pid_errors[i],
+                    pid_terms: pid_terms[i],
                     eval_ep_avg_cost: eval_avg_costs[i],
                 })
                 .collect()
@@ -464,6 +467,7 @@ impl Trainer {
             cycle_frequency_hz: cost.frequency_hz,
             cycle_detected: cost.detected,
             pid_error: pid_errors[0],
+            pid_terms: pid_terms[0],
             eval_ep_ret,
             eval_ep_cost,
             eval_ep_avg_cost,
@@ -476,6 +480,9 @@ impl Trainer {
             clip_fraction: stats.clip_fraction,
             high_clip_fraction: high,
             approx_kl: stats.approx_kl,
+            kl_max: stats.kl_max,
+            kl_over_share: stats.kl_over_share,
+            stopped_early: stats.stopped_early,
             epochs: stats.epochs,
             entropy,
             policy_std,
