@@ -77,6 +77,10 @@ enum Command {
     /// learner setting): plan, run locally, as a Slurm job array or as Ray jobs, status from the
     /// run directories, collect into one table. Idempotent: reruns resume.
     Sweep(cmd::sweep::SweepArgs),
+    /// Size the PID multiplier's gains to the plant: train with λ held at two levels, fit the
+    /// cost's answer (gain, lag, delay) and its noise, and print SIMC gains and the training
+    /// margin (plant.json); on a rig, analyses the runs trained there.
+    PidPlant(cmd::pid_plant::PidPlantArgs),
     /// Real hardware: `rig check` pings the devices of a rig file, `rig emulate` starts device
     /// emulators driven by the simulator, `rig bench` measures the 20 Hz loop.
     Rig(cmd::rig::RigArgs),
@@ -110,6 +114,7 @@ fn main() -> ExitCode {
         Command::Calibrate(a) => cmd::calibrate::run(a),
         Command::Robustness(a) => cmd::robustness::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
+        Command::PidPlant(a) => cmd::pid_plant::run(a),
         Command::Rig(a) => cmd::rig::run(a),
     };
     match result {

@@ -86,6 +86,7 @@ pub mod nets;
 pub mod normalize;
 pub mod optim;
 pub mod pid;
+pub mod pid_design;
 pub mod ppo;
 pub mod preset;
 pub mod rng;

@@ -25,13 +25,12 @@
 //! The paper cites Stooke et al. and most likely ran OmniSafe's code, which is the positional
 //! form although its docstring prints the incremental formula; hence the default.
 //!
-//! **Default gains for this problem.** The lift cost is ≈ 0.1–1 N per step and a run has 400
-//! updates (one per episode), against OmniSafe's episode-sum costs of tens and gains of
-//! 0.1/0.01/0.01. With `K_P = 1, K_I = 0.2, K_D = 0.5, α_p = α_d = 0.8, d_delay = 5`, a
-//! persistent violation of 0.1 N gives λ ≈ 0.1 from P within ~10 episodes and adds 0.02 per
-//! episode through I, so λ reaches ≈ 0.5 in 20 episodes and ≈ 1 (cost advantage weighted like
-//! the reward's) in 45: a reaction within tens of episodes, slow enough that one noisy episode
-//! does not swing it. A cost rising by 0.1 N over 5 episodes adds up to 0.05 through D.
+//! **Default gains for this problem** come from a measurement of the plant, not from tuning
+//! the results: `safeswim pid-plant` (procedure in [`crate::pid_design`], numbers in
+//! docs/decisions.md) trained CPPO-PID with λ held at 0.5 and 1.5 on three seeds, fitted the
+//! cost's answer (gain −0.76 N per unit λ, lag 64, dead time 50 episodes) and its noise
+//! (σ = 0.028 N), and SIMC gave `K_P = 0.71`, `K_I = 0.011`, `K_D = 1.05` for the filters
+//! `α_p = α_d = 0.8`, `d_delay = 5`. Every PID method uses them.
 
 use crate::error::{LearnError, Result};
 use serde::{Deserialize, Serialize};
@@ -54,11 +53,11 @@ pub enum PidForm {
 pub struct PidConfig {
     /// Update form. Default: `positional`.
     pub form: PidForm,
-    /// Proportional gain `K_P`. Default: 1.0.
+    /// Proportional gain `K_P`. Default: 0.71 (measured plant, see the module docs).
     pub kp: f64,
-    /// Integral gain `K_I`. Default: 0.2.
+    /// Integral gain `K_I` per episode. Default: 0.011.
     pub ki: f64,
-    /// Derivative gain `K_D`. Default: 0.5.
+    /// Derivative gain `K_D`. Default: 1.05.
     pub kd: f64,
     /// EMA factor `α_p` of the proportional error (positional form). Default: 0.8.
     pub alpha_p: f64,
@@ -87,9 +86,9 @@ impl Default for PidConfig {
     fn default() -> Self {
         PidConfig {
             form: PidForm::Positional,
-            kp: 1.0,
-            ki: 0.2,
-            kd: 0.5,
+            kp: 0.71,
+            ki: 0.011,
+            kd: 1.05,
             alpha_p: 0.8,
             alpha_d: 0.8,
             d_delay: 5,

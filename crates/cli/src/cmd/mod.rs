@@ -6,6 +6,7 @@ pub mod calibrate;
 pub mod eval;
 pub mod imitate;
 pub mod learning;
+pub mod pid_plant;
 pub mod record_gait;
 pub mod reproduce;
 pub mod rig;

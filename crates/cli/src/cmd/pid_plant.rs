@@ -1,0 +1,210 @@
+//! `safeswim pid-plant`: measure how the episode cost answers λ and size the PID gains to it
+//! ([`safeswim_learn::pid_design`] states the procedure).
+//!
+//! It trains the method with λ held fixed at two levels on the given seeds (as a local sweep
+//! into `OUT/lambda-<λ>-s<seed>/`; finished runs are kept, so a rerun only analyses), then fits
+//! the plant, measures the noise and prints the gains and the training margin, also written to
+//! `OUT/plant.json`. On a rig, train the same runs there first (`safeswim train --rig RIG
+//! --set pid.kp=0 --set pid.ki=0 --set pid.kd=0 --set pid.lambda_init=<λ> --out
+//! OUT/lambda-<λ>-s<seed>`); the command then finds them finished and only analyses them.
+
+use crate::cmd::sweep::manifest::{Base, Group, ManifestFile, Sweep, SWEEP_DIR};
+use crate::output::{ensure_dir, write_json};
+use crate::run_dir::RunDir;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use safeswim_learn::pid::PidConfig;
+use safeswim_learn::pid_design::{design, fit_fopdt, pooled_sd, white_noise_sd, Design};
+use safeswim_learn::preset::Preset;
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// Periodic evaluations at the end of each run whose spread sizes the margin.
+const LAST_EVALS: usize = 5;
+
+/// Options of `safeswim pid-plant`.
+#[derive(Debug, Args)]
+pub struct PidPlantArgs {
+    /// Method whose plant is measured (a Lagrangian preset).
+    #[arg(long, default_value = "cppo-pid")]
+    pub algo: String,
+    /// The two fixed multipliers λ_lo, λ_hi (comma-separated), around the operating point.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.5, 1.5])]
+    pub lambdas: Vec<f64>,
+    /// Training seeds; each is run at both levels.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0, 1, 2])]
+    pub seeds: Vec<u64>,
+    /// Episodes per run.
+    #[arg(long, default_value_t = 400, value_parser = clap::value_parser!(u64).range(16..=100_000))]
+    pub episodes: u64,
+    /// More learner overrides (`--set` syntax) for every run, after the fixed λ.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Simulator parameter file; the embedded default when omitted.
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Demonstrations (phase clock and start pose of the episodes).
+    #[arg(long, default_value = "runs/bf-search/demonstrations.json")]
+    pub demos: PathBuf,
+    /// Imitation model the runs start from.
+    #[arg(long, default_value = "runs/il/model.ckpt")]
+    pub il: PathBuf,
+    /// Output directory (runs and `plant.json`).
+    #[arg(long, default_value = "runs/pid-plant")]
+    pub out: PathBuf,
+    /// Worker threads (0 = one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Hide progress bars.
+    #[arg(long)]
+    pub no_progress: bool,
+}
+
+/// What `plant.json` holds.
+#[derive(Debug, Serialize)]
+struct PlantReport {
+    algo: String,
+    lambdas: [f64; 2],
+    seeds: Vec<u64>,
+    episodes: u64,
+    /// Mean training cost over the last quarter, per level (N).
+    steady_cost: [f64; 2],
+    /// The mean-action evaluation cost over each run's last evaluations, per level (N).
+    steady_eval_cost: [f64; 2],
+    design: Design,
+}
+
+fn run_dir_name(lambda: f64, seed: impl std::fmt::Display) -> String {
+    format!("lambda-{lambda}-s{seed}")
+}
+
+/// Runs the command.
+pub fn run(args: &PidPlantArgs) -> Result<()> {
+    let preset: Preset = args.algo.parse().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let &[lo, hi] = args.lambdas.as_slice() else {
+        bail!("--lambdas takes exactly two values, λ_lo,λ_hi (got {})", args.lambdas.len());
+    };
+    if !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo < hi && hi <= 100.0) {
+        bail!("--lambdas: need 0 ≤ λ_lo < λ_hi ≤ 100 (got {lo}, {hi})");
+    }
+    if args.seeds.is_empty() {
+        bail!("--seeds: give at least one seed");
+    }
+    ensure_dir(&args.out)?;
+    let root = std::path::absolute(&args.out).context("resolving the output directory")?;
+    let abs = |p: &PathBuf| std::path::absolute(p).with_context(|| format!("resolving {}", p.display()));
+    let seeds = toml::Value::Array(args.seeds.iter().map(|&s| toml::Value::Integer(s as i64)).collect());
+    let groups = [lo, hi]
+        .iter()
+        .map(|&l| Group {
+            name: format!("lambda-{l}"),
+            dir: Some(run_dir_name(l, "{seed}")),
+            sets: [
+                "pid.kp=0".to_string(),
+                "pid.ki=0".into(),
+                "pid.kd=0".into(),
+                format!("pid.lambda_init={l}"),
+                format!("pid.lambda_max={}", l.max(PidConfig::default().lambda_max.unwrap_or(l))),
+            ]
+            .into_iter()
+            .chain(args.sets.iter().cloned())
+            .collect(),
+            axes: [("seed".to_string(), seeds.clone())].into(),
+            ..Group::default()
+        })
+        .collect();
+    let file = ManifestFile {
+        name: Some("pid-plant".into()),
+        out: Some(root.clone()),
+        base: Base {
+            preset: Some(preset.name().into()),
+            episodes: Some(args.episodes),
+            params: args.params.as_ref().map(abs).transpose()?,
+            demos: Some(abs(&args.demos)?),
+            il: Some(abs(&args.il)?),
+            ..Base::default()
+        },
+        group: groups,
+        ..ManifestFile::default()
+    };
+    let sweep = Sweep::resolve(file, &root.join(SWEEP_DIR).join("manifest.toml"))?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build().context("starting worker threads")?;
+    let failures = crate::cmd::sweep::task::run_local(&sweep, &pool, !args.no_progress)?;
+    if !failures.is_empty() {
+        let lines: Vec<String> = failures.into_iter().map(|(_, e)| e).collect();
+        bail!("{} run(s) failed:\n  {}", lines.len(), lines.join("\n  "));
+    }
+
+    // Per level and seed: the training cost and the periodic evaluations' costs.
+    let n = args.episodes as usize;
+    let mut costs = [Vec::new(), Vec::new()];
+    let mut evals = [Vec::new(), Vec::new()];
+    for (i, &l) in [lo, hi].iter().enumerate() {
+        for &seed in &args.seeds {
+            let dir = RunDir::at(&root.join(run_dir_name(l, seed)));
+            let log = dir.read_progress(n)?;
+            let col = |name: &str| log.column(name).with_context(|| format!("{}: no {name}", dir.root().display()));
+            let cost = col("Metrics/EpAvgCost")?;
+            if cost.len() < n {
+                bail!("{}: {} of {n} episodes logged", dir.root().display(), cost.len());
+            }
+            let ev: Vec<f64> = col("Eval/EpAvgCost")?.into_iter().filter(|v| v.is_finite()).collect();
+            costs[i].push(cost);
+            evals[i].push(ev[ev.len().saturating_sub(LAST_EVALS)..].to_vec());
+        }
+    }
+    let mean_over_seeds = |runs: &[Vec<f64>], k: usize| runs.iter().map(|r| r[k]).sum::<f64>() / runs.len() as f64;
+    let diff: Vec<f64> = (0..n).map(|k| mean_over_seeds(&costs[1], k) - mean_over_seeds(&costs[0], k)).collect();
+    let plant = fit_fopdt(&diff, hi - lo).context("the cost difference is too short to fit")?;
+    let second_halves: Vec<f64> =
+        costs.iter().flatten().map(|c| white_noise_sd(&c[n / 2..])).filter(|v| v.is_finite()).collect();
+    let noise_sd = (second_halves.iter().map(|s| s * s).sum::<f64>() / second_halves.len().max(1) as f64).sqrt();
+    let all_evals: Vec<Vec<f64>> = evals.iter().flatten().cloned().collect();
+    let eval_spread = pooled_sd(&all_evals);
+    let d = PidConfig::default();
+    let Some(gains) = design(plant, noise_sd, eval_spread, d.alpha_p, d.alpha_d, d.d_delay) else {
+        bail!(
+            "the cost does not fall as λ rises (gain {:+.4} N per unit λ): no PID can hold it at a limit; \
+             check the levels or the runs",
+            plant.gain
+        );
+    };
+    let quarter = |runs: &[Vec<f64>]| {
+        let v: Vec<f64> = runs.iter().flat_map(|r| r[n - n / 4..].to_vec()).collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let mean_eval = |runs: &[Vec<f64>]| {
+        let v: Vec<f64> = runs.iter().flatten().copied().collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    let report = PlantReport {
+        algo: preset.name().into(),
+        lambdas: [lo, hi],
+        seeds: args.seeds.clone(),
+        episodes: args.episodes,
+        steady_cost: [quarter(&costs[0]), quarter(&costs[1])],
+        steady_eval_cost: [mean_eval(&evals[0]), mean_eval(&evals[1])],
+        design: gains.clone(),
+    };
+    write_json(&root.join("plant.json"), &report)?;
+    let p = &gains.plant;
+    println!("plant of {} between λ = {lo} and {hi} ({} seeds, {n} episodes):", preset.name(), args.seeds.len());
+    println!(
+        "  steady training cost {:.4} / {:.4} N; gain K = {:+.4} N per unit λ, lag T = {:.1}, delay θ = {:.0} episodes (RMS residual {:.4} N)",
+        report.steady_cost[0], report.steady_cost[1], p.gain, p.lag, p.delay, p.rms_residual
+    );
+    println!(
+        "  noise: σ = {:.4} N episode to episode; spread of the last {LAST_EVALS} evaluations s = {:.4} N",
+        gains.noise_sd, gains.eval_spread
+    );
+    println!(
+        "gains (SIMC, τ_c = T = {:.1}, EMA lag {:.1}, τ_I = {:.1}): λ jitter from the noise ≈ {:.3}",
+        gains.tau_c, gains.filter_lag, gains.tau_i, gains.lambda_jitter
+    );
+    println!(
+        "[pid]\nkp = {:.3}\nki = {:.4}\nkd = {:.3}\n# training margin δ = s\nmargin = {:.4}",
+        gains.kp, gains.ki, gains.kd, gains.margin
+    );
+    println!("written: {}", root.join("plant.json").display());
+    Ok(())
+}
