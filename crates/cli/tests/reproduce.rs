@@ -48,8 +48,8 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
         for p in PRESETS {
             let run = out.join(format!("train/{p}-s{seed}"));
             let progress = read(&run.join("progress.csv"));
-            assert_eq!(progress.lines().count(), 1 + 4, "{p}-s{seed}: header + 4 episodes");
-            // The quick profile evaluates every 2 episodes: rows 2 and 4 carry Eval/ numbers.
+            assert_eq!(progress.lines().count(), 1 + 5, "{p}-s{seed}: header + 5 episodes");
+            // The quick profile evaluates after every episode: every row carries Eval/ numbers.
             let header: Vec<&str> = progress.lines().next().unwrap().split(',').collect();
             let col = header.iter().position(|h| *h == "Eval/EpAvgCost").expect("Eval/EpAvgCost column");
             let evals: Vec<bool> = progress
@@ -57,7 +57,7 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
                 .skip(1)
                 .map(|l| l.split(',').nth(col).unwrap().parse::<f64>().unwrap().is_finite())
                 .collect();
-            assert_eq!(evals, [false, true, false, true], "{p}-s{seed}");
+            assert_eq!(evals, [true; 5], "{p}-s{seed}");
             let eval: serde_json::Value = serde_json::from_str(&read(&run.join("eval.json"))).unwrap();
             assert_eq!(eval["rollouts"].as_array().unwrap().len(), 2);
         }
@@ -154,6 +154,13 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
         "The gaits, animated",
         "animations/acppo-pid-tank.svg",
         "animations/bf-quadruped.svg",
+        "Table I over the end of training",
+        "last 5 evaluations",
+        "What each fix of the learner buys",
+        "old learner",
+        "two-sided cycle clip alone",
+        "Training margin",
+        "δ = 0.045 N",
     ] {
         assert!(md.contains(needle), "report.md lacks {needle:?}");
     }
@@ -168,6 +175,55 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
             serde_json::from_str(&read(&out.join(format!("train/acppo-pid+load-s{seed}/eval.json")))).unwrap();
         assert!(eval["signal_cost_mean"]["torque_rms"].as_f64().unwrap() > 0.0);
     }
+    // The learner studies trained what their names say: the old learner undoes every fix that
+    // concerns the method, a fix alone keeps only that one, the margin moves the PID's setpoint.
+    let config =
+        |run: &str| -> toml::Table { toml::from_str(&read(&out.join(format!("train/{run}-s0/config.toml")))).unwrap() };
+    let get = |t: &toml::Table, k: &str| -> String {
+        let mut v = &toml::Value::Table(t.clone());
+        let mut owned;
+        for part in k.split('.') {
+            owned = v.get(part).unwrap_or_else(|| panic!("no {k}")).clone();
+            v = &owned;
+        }
+        v.to_string()
+    };
+    let old = config("acppo-pid@old");
+    assert_eq!(
+        (get(&old, "cycle_clip"), get(&old, "kl_stop"), get(&old, "policy_std"), get(&old, "pid.ki")),
+        ("\"literal\"".into(), "\"epoch\"".into(), "\"learned\"".into(), "0.2".into())
+    );
+    let cycle_only = config("acppo-pid@only-cycle");
+    assert_eq!(
+        (get(&cycle_only, "cycle_clip"), get(&cycle_only, "kl_stop")),
+        ("\"two_sided\"".into(), "\"epoch\"".into())
+    );
+    let main = config("acppo-pid");
+    assert_eq!(
+        (get(&main, "cycle_clip"), get(&main, "kl_stop"), get(&main, "pid.ki")),
+        ("\"two_sided\"".into(), "\"minibatch\"".into(), "0.011".into())
+    );
+    assert_eq!(get(&config("cppo-pid@margin-0.045"), "pid.margin"), "0.045");
+    assert!(!out.join("train/cppo-pid@only-cycle-s0").exists(), "the cycle fix does not concern CPPO-PID");
+    let studies: serde_json::Value = serde_json::from_str(&read(&out.join("learner.json"))).unwrap();
+    let methods = |k: &str| -> Vec<String> {
+        studies[k].as_array().unwrap().iter().map(|m| m["method"].as_str().unwrap().to_string()).collect()
+    };
+    assert_eq!(
+        methods("fixes"),
+        [
+            "cppo-pid@old",
+            "cppo-pid@only-pid",
+            "cppo-pid@only-kl",
+            "cppo-pid",
+            "acppo-pid@old",
+            "acppo-pid@only-cycle",
+            "acppo-pid@only-pid",
+            "acppo-pid@only-kl",
+            "acppo-pid"
+        ]
+    );
+    assert_eq!(methods("margins"), ["cppo-pid", "cppo-pid@margin-0.045", "acppo-pid", "acppo-pid@margin-0.045"]);
     // The randomised variant drew its parameters per episode, and the sweep covered every run.
     for seed in [0, 1] {
         let progress = read(&out.join(format!("train/acppo-pid+dr-s{seed}/progress.csv")));
@@ -190,7 +246,9 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
     // The training stage ran as a sweep: its manifest is one `sweep` reads, with every run done.
     let manifest = out.join("train/sweep/manifest.toml");
     let status = safeswim(&["sweep", "status", manifest.to_str().unwrap()]);
-    let n = 2 * (PRESETS.len() + 2);
+    // The main grid, the two variants, and the learner studies: CPPO-PID old / PID alone / KL
+    // alone, ACPPO-PID old / cycle alone / PID alone / KL alone, and one margin for each.
+    let n = 2 * (PRESETS.len() + 2 + 3 + 4 + 2);
     assert!(
         text(&status).contains(&format!("{n} done, 0 running, 0 failed, 0 interrupted, 0 pending")),
         "{}",

@@ -109,6 +109,42 @@ type Statistic = fn(&SwimReport) -> f64;
 const COST_AWARE: [&str; 5] = ["ppo-penalty", "cppo-pid", "cppo-pid-h", "acppo-pid-no-cycle", "acppo-pid-no-asym"];
 
 /// Every claim the report checks.
+/// A claim with the score it was judged on.
+#[derive(Debug, Clone)]
+pub struct JudgedClaim {
+    /// The claim.
+    pub claim: Claim,
+    /// `final snapshot` or `last K evaluations`.
+    pub judged_on: String,
+}
+
+/// Every claim on the paper's final snapshot, and the towing-tank claims once more over the
+/// end of training (each run's last periodic evaluations, [`super::late`]).
+pub fn judged(r: &Results) -> Vec<JudgedClaim> {
+    let late = Results {
+        profile: r.profile.clone(),
+        cost_limit: r.cost_limit,
+        methods: r.late.clone(),
+        late: Vec::new(),
+        gaits: Vec::new(),
+        settling: Vec::new(),
+        cycles: Vec::new(),
+        study: None,
+        robustness: None,
+        fixes: Vec::new(),
+        margins: Vec::new(),
+    };
+    let over_end = format!("last {} evaluations", r.profile.eval.last_evals);
+    let mut out: Vec<JudgedClaim> =
+        claims(r).into_iter().map(|claim| JudgedClaim { claim, judged_on: "final snapshot".into() }).collect();
+    if !r.late.is_empty() {
+        let tank = claims(&late).into_iter().filter(|c| c.area == "towing tank");
+        out.extend(tank.map(|claim| JudgedClaim { claim, judged_on: over_end.clone() }));
+    }
+    out
+}
+
+/// Every claim, judged on `r.methods`.
 pub fn claims(r: &Results) -> Vec<Claim> {
     let mut out = Vec::new();
     let tank = "towing tank";

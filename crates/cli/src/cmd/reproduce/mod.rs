@@ -15,6 +15,8 @@
 mod claims;
 mod cycles;
 mod figures;
+mod late;
+mod learner;
 mod paper;
 pub mod profile;
 mod robust;
@@ -129,6 +131,10 @@ impl Layout {
     /// A run of the two-constraint study (ACPPO-PID with the second constraint `name`).
     fn study_run(&self, name: &str, seed: u64) -> PathBuf {
         self.train().join(run_name(&study_method(name), seed))
+    }
+    /// A run of a learner study's variant (`<preset>@<tag>`) or of a main-grid method.
+    fn method_run(&self, method: &str, seed: u64) -> PathBuf {
+        self.train().join(run_name(method, seed))
     }
     /// A run of the randomised variant (ACPPO-PID with domain randomisation).
     fn randomized_run(&self, seed: u64) -> PathBuf {
@@ -256,6 +262,16 @@ fn training_sweep(p: &Profile, l: &Layout) -> Result<Sweep> {
     }
     if p.robustness.is_some() {
         variant(randomized_method(), l.randomized_config());
+    }
+    for v in learner::fix_variants(p)?.into_iter().chain(learner::margin_variants(p)?) {
+        groups.push(Group {
+            dir: Some(run_name(&v.method, "{seed}")),
+            name: v.method,
+            preset: Some(v.preset.name().into()),
+            sets: v.sets,
+            axes: [("seed".to_string(), seeds.clone())].into(),
+            ..Group::default()
+        });
     }
     let file = ManifestFile {
         name: Some("reproduce-training".into()),
@@ -496,6 +512,43 @@ fn settle_runs(p: &Profile, l: &Layout, cost_limit: f64) -> Result<Vec<(String, 
     Ok(out)
 }
 
+/// The learner studies' figures (`learner.json`).
+#[derive(Debug, Serialize)]
+struct LearnerStudies {
+    /// Per preset of `[fixes]`: the old learner, each fix alone, then the default learner.
+    fixes: Vec<learner::MethodFigures>,
+    /// Per preset of `[margin]`: δ = 0 (the main grid), then each δ.
+    margins: Vec<learner::MethodFigures>,
+}
+
+/// Figures of the learner studies' variants, each beside its main-grid run.
+fn learner_studies(p: &Profile, l: &Layout, cost_limit: f64) -> Result<LearnerStudies> {
+    let figures = |method: &str, label: &str, preset: Preset| {
+        learner::method_figures(p, method, label, preset, cost_limit, |s| l.method_run(method, s), |d| run_eval(p, d))
+    };
+    let presets = |variants: &[learner::Variant]| {
+        let mut v: Vec<Preset> = variants.iter().map(|v| v.preset).collect();
+        v.dedup();
+        v
+    };
+    let mut studies = LearnerStudies { fixes: Vec::new(), margins: Vec::new() };
+    let fixes = learner::fix_variants(p)?;
+    for preset in presets(&fixes) {
+        for v in fixes.iter().filter(|v| v.preset == preset) {
+            studies.fixes.push(figures(&v.method, &v.label, preset)?);
+        }
+        studies.fixes.push(figures(preset.name(), "default learner (every fix)", preset)?);
+    }
+    let margins = learner::margin_variants(p)?;
+    for preset in presets(&margins) {
+        studies.margins.push(figures(preset.name(), "δ = 0 (main grid)", preset)?);
+        for v in margins.iter().filter(|v| v.preset == preset) {
+            studies.margins.push(figures(&v.method, &v.label, preset)?);
+        }
+    }
+    Ok(studies)
+}
+
 fn resolve_profile(args: &ReproduceArgs) -> Result<Profile> {
     match &args.profile_file {
         Some(f) => Profile::load(f),
@@ -509,12 +562,15 @@ fn claim_directory(root: &Path, p: &Profile) -> Result<()> {
     let text = toml::to_string_pretty(p)?;
     if let Ok(existing) = std::fs::read_to_string(&path) {
         let prior = Profile::from_toml(&existing).with_context(|| format!("{} is unreadable", path.display()))?;
-        // A profile that only adds the two-constraint study or the robustness stage reuses the
-        // grid already there.
-        let grid = |q: &Profile| Profile { second_constraint: None, robustness: None, ..q.clone() };
+        // A profile that only adds optional stages (the two-constraint study, the robustness
+        // stage, the learner studies) reuses the grid already there.
+        let grid =
+            |q: &Profile| Profile { second_constraint: None, robustness: None, fixes: None, margin: None, ..q.clone() };
         if grid(&prior) == grid(p)
             && adds_only(&prior.second_constraint, &p.second_constraint)
             && adds_only(&prior.robustness, &p.robustness)
+            && adds_only(&prior.fixes, &p.fixes)
+            && adds_only(&prior.margin, &p.margin)
             && prior != *p
         {
             return write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()));
@@ -618,11 +674,26 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
     let robustness = stage_robustness(&p, &l, !args.no_progress)?;
     let cycles = cycles::measure(&p, &l, &methods)?;
     write_json(&l.root.join("cycles.json"), &cycles)?;
-    let results = Results { profile: p.clone(), cost_limit, methods, gaits, settling, cycles, study, robustness };
+    let late = late::late_methods(&methods, p.train.episodes, p.eval.last_evals, |m, s| l.method_run(m, s))?;
+    let studies = learner_studies(&p, &l, cost_limit)?;
+    write_json(&l.root.join("learner.json"), &studies)?;
+    let results = Results {
+        profile: p.clone(),
+        cost_limit,
+        methods,
+        late,
+        gaits,
+        settling,
+        cycles,
+        study,
+        robustness,
+        fixes: studies.fixes,
+        margins: studies.margins,
+    };
     ensure_dir(&l.figures())?;
     figures::write_all(&results, &l)?;
     timed("report", t, &mut timings)?;
-    let doc = summary::document(&results, &timings, &claims::claims(&results));
+    let doc = summary::document(&results, &timings, &claims::judged(&results));
     doc.write(&l.root, "report")?;
     println!("{}", summary::table_one_text(&results));
     println!("report: {}", l.root.join("report.md").display());

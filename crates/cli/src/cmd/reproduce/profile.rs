@@ -40,6 +40,50 @@ pub struct Profile {
     /// section comparing the methods' violation rate and reward under the perturbations.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robustness: Option<RobustnessStage>,
+    /// Optional study of what each fix of the learner buys: the presets trained again with the
+    /// old learner and with each fix alone, on the same seeds, and a report section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fixes: Option<FixStage>,
+    /// Optional training-margin study: the presets trained again with the PID regulating to
+    /// `d − δ` for each δ, on the same seeds, and a report section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin: Option<MarginStage>,
+}
+
+/// The study of the learner's fixes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FixStage {
+    /// Presets the study trains.
+    pub presets: Vec<String>,
+    /// The fixes, each as the overrides that undo it.
+    pub fix: Vec<Fix>,
+}
+
+/// One fix of the learner.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fix {
+    /// Short name, used in run directories (`<preset>@only-<name>`).
+    pub name: String,
+    /// What the report calls it.
+    pub label: String,
+    /// Learner overrides (`--set` syntax) that give the learner as it was before the fix.
+    pub old: Vec<String>,
+    /// Presets the fix concerns (all of the stage's when omitted): a fix of the cycle loss
+    /// does nothing to a method without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub presets: Option<Vec<String>>,
+}
+
+/// The training-margin study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MarginStage {
+    /// Presets the study trains.
+    pub presets: Vec<String>,
+    /// Margins δ (N), each > 0; δ = 0 is the main grid.
+    pub margins: Vec<f64>,
 }
 
 /// The robustness stage.
@@ -92,6 +136,14 @@ pub struct EvalStage {
     pub rollouts: usize,
     /// Seed of the evaluation episodes.
     pub seed: u64,
+    /// Periodic mean-action evaluations at the end of each run whose mean is the run's
+    /// end-of-training score, beside the final snapshot (≥ 5). Default: 5.
+    #[serde(default = "default_last_evals")]
+    pub last_evals: usize,
+}
+
+fn default_last_evals() -> usize {
+    5
 }
 
 /// Gait transfer and free-swimming trials.
@@ -173,6 +225,39 @@ impl Profile {
         }
         if self.eval.rollouts == 0 {
             bail!("profile [eval]: rollouts must be at least 1");
+        }
+        if self.eval.last_evals < 5 {
+            bail!("profile [eval]: last_evals must be at least 5, got {}", self.eval.last_evals);
+        }
+        let known = |stage: &str, names: &[String]| -> Result<()> {
+            for n in names {
+                let pr: Preset = n.parse().map_err(|e| anyhow::anyhow!("profile [{stage}]: {e}"))?;
+                if !t.presets.iter().any(|q| q == pr.name()) {
+                    bail!("profile [{stage}]: {n} is not one of [train] presets");
+                }
+            }
+            Ok(())
+        };
+        if let Some(f) = &self.fixes {
+            known("fixes", &f.presets)?;
+            if f.fix.is_empty() {
+                bail!("profile [fixes]: name at least one [[fixes.fix]]");
+            }
+            for x in &f.fix {
+                if x.name.is_empty() || !x.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-') {
+                    bail!("profile [[fixes.fix]]: name {:?} must be letters, digits and '-'", x.name);
+                }
+                if x.old.is_empty() {
+                    bail!("profile [[fixes.fix]] {}: `old` must undo the fix with at least one override", x.name);
+                }
+                known("fixes.fix", x.presets.as_deref().unwrap_or(&[]))?;
+            }
+        }
+        if let Some(m) = &self.margin {
+            known("margin", &m.presets)?;
+            if m.margins.is_empty() || !m.margins.iter().all(|&d| d.is_finite() && d > 0.0 && d < 1.0) {
+                bail!("profile [margin]: margins must be a non-empty list of values in (0, 1) N, got {:?}", m.margins);
+            }
         }
         let s = &self.swim;
         if s.gaits_per_method == 0 || s.trials == 0 || !(s.seconds.is_finite() && s.seconds > 0.0) {

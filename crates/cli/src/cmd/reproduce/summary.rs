@@ -86,6 +86,9 @@ pub struct Results {
     pub cost_limit: f64,
     /// Table I rows (presets in profile order, then BF).
     pub methods: Vec<MethodEval>,
+    /// The same methods scored over the end of training (each run's last periodic evaluations;
+    /// BF as in `methods`).
+    pub late: Vec<MethodEval>,
     /// Transferred gaits.
     pub gaits: Vec<GaitEntry>,
     /// Whether each training run (method, seed) had settled by its end.
@@ -96,6 +99,10 @@ pub struct Results {
     pub study: Option<super::study::StudyResult>,
     /// The robustness stage, when the profile runs it.
     pub robustness: Option<super::robust::RobustnessResult>,
+    /// What each fix of the learner buys (empty without `[fixes]`).
+    pub fixes: Vec<super::learner::MethodFigures>,
+    /// The training-margin study (empty without `[margin]`).
+    pub margins: Vec<super::learner::MethodFigures>,
 }
 
 impl Results {
@@ -264,8 +271,12 @@ fn pm(x: [f64; 2], digits: usize) -> String {
 }
 
 fn table_one_rows(r: &Results) -> Vec<Vec<String>> {
+    table_one_rows_of(&r.methods, r.cost_limit)
+}
+
+fn table_one_rows_of(methods: &[MethodEval], cost_limit: f64) -> Vec<Vec<String>> {
     table_order()
-        .filter_map(|m| r.method(m))
+        .filter_map(|m| methods.iter().find(|e| e.method == m))
         .map(|m| {
             let paper = super::paper::table_one(&m.method)
                 .map(|p| (pm([p[0], p[1]], 2), pm([p[2], p[3]], 3)))
@@ -274,7 +285,7 @@ fn table_one_rows(r: &Results) -> Vec<Vec<String>> {
                 label(&m.method).to_string(),
                 pm(m.reward, 2),
                 pm(m.cost, 3),
-                if m.cost[0] <= r.cost_limit { "yes".into() } else { "no".into() },
+                if m.cost[0] <= cost_limit { "yes".into() } else { "no".into() },
                 paper.0,
                 paper.1,
             ]
@@ -313,8 +324,49 @@ fn settling_rows(r: &Results) -> Vec<Vec<String>> {
     rows
 }
 
+/// Episodes between periodic evaluations of the main grid's runs (from the first run's config).
+fn eval_every(r: &Results) -> String {
+    r.profile
+        .train
+        .sets
+        .iter()
+        .find_map(|s| s.strip_prefix("eval_every=").map(str::to_string))
+        .unwrap_or_else(|| safeswim_learn::PpoConfig::default().eval_every.to_string())
+}
+
+/// The learner studies' sections: what each fix buys, and the training margin.
+fn learner_blocks(r: &Results, d: &mut Document) {
+    let rows = |m: &[super::learner::MethodFigures]| m.iter().map(|f| f.row(r.cost_limit)).collect();
+    let k = r.profile.eval.last_evals;
+    if !r.fixes.is_empty() {
+        d.push(Block::Heading(2, "What each fix of the learner buys".into()));
+        d.push(Block::Para(format!(
+            "The learner now follows its sources in three places (docs/decisions.md): the cycle loss's trust region \
+             (the paper's printed two-sided clip instead of each step's own sign), PID gains sized to the measured \
+             plant with conditional integration at λ's cap, and the KL stop before every minibatch's step with a \
+             fixed exploration σ. Each row trains the method on the same seeds with the old learner, with one fix \
+             alone, or with all of them (the main grid). Reward and cost are mean ± std over seeds, at the final \
+             snapshot and over the last {k} evaluations; settled by the rule below; over d: seeds whose cost exceeds \
+             d; updates with KL > 0.05: the share of updates whose largest minibatch KL (measured before that \
+             minibatch's step) exceeds 0.05, averaged over seeds."
+        )));
+        d.push(Block::Table { header: super::learner::header(), rows: rows(&r.fixes) });
+    }
+    if !r.margins.is_empty() {
+        d.push(Block::Heading(2, "Training margin".into()));
+        d.push(Block::Para(format!(
+            "The PID may regulate the cost to d − δ while runs are still judged against d. The rule for δ: the \
+             spread s of a settled run's mean-action evaluations (measured by `safeswim pid-plant` with λ held \
+             fixed), so that a run held at d − δ shows a single evaluation above d about one time in six. Each row \
+             trains the method again on the same seeds with the margin; columns as in the table above, over the \
+             final snapshot and the last {k} evaluations."
+        )));
+        d.push(Block::Table { header: super::learner::header(), rows: rows(&r.margins) });
+    }
+}
+
 /// The report.
-pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::Claim]) -> Document {
+pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedClaim]) -> Document {
     let p = &r.profile;
     let mut d =
         Document::new(format!("safeswim — reproduction of “Swimming Under Constraints” (profile `{}`)", p.name));
@@ -344,17 +396,34 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::Claim])
         ));
     }
     d.push(Block::Heading(2, "Claims of the paper against this simulation".into()));
-    d.push(Block::Para(
+    d.push(Block::Para(format!(
         "Each row states a claim of the paper, the paper's figure, what this reproduction measured, and whether the \
          claim holds here. Differences are reported as they came out; the simulator is a reduced-order model of the \
-         rigs, not the rigs."
-            .into(),
-    ));
+         rigs, not the rigs. Every claim is judged on the paper's protocol, the **final snapshot** (each model \
+         evaluated after its last episode); the towing-tank claims are judged once more **over the end of \
+         training**, on the mean of each run's last {} periodic mean-action evaluations (every {} episode(s)), \
+         which a run that holds its cost at d does not exceed by chance half of the time.",
+        p.eval.last_evals,
+        eval_every(r)
+    )));
     d.push(Block::Table {
-        header: ["area", "claim", "paper", "simulation", "holds here"].iter().map(|s| s.to_string()).collect(),
+        header: ["area", "claim", "judged on", "paper", "simulation", "holds here"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
         rows: claims
             .iter()
-            .map(|c| vec![c.area.into(), c.claim.clone(), c.paper.clone(), c.simulation.clone(), c.verdict.to_string()])
+            .map(|j| {
+                let c = &j.claim;
+                vec![
+                    c.area.into(),
+                    c.claim.clone(),
+                    j.judged_on.clone(),
+                    c.paper.clone(),
+                    c.simulation.clone(),
+                    c.verdict.to_string(),
+                ]
+            })
             .collect(),
     });
     d.push(Block::Heading(2, "Table I — single limb in the towing tank".into()));
@@ -371,6 +440,22 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::Claim])
             .collect(),
         rows: table_one_rows(r),
     });
+    if !r.late.is_empty() {
+        d.push(Block::Heading(3, "Table I over the end of training".into()));
+        d.push(Block::Para(format!(
+            "The same methods scored on the mean of each run's last {} periodic mean-action evaluations instead of \
+             one final snapshot (mean ± std over seeds × evaluations; BF does not train and keeps its snapshot). \
+             Feasible: that mean ≤ d.",
+            p.eval.last_evals
+        )));
+        d.push(Block::Table {
+            header: ["method", "episode reward", "average cost (N)", "feasible", "paper reward", "paper cost"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            rows: table_one_rows_of(&r.late, r.cost_limit),
+        });
+    }
     d.push(Block::Heading(2, "Statistics over seeds".into()));
     d.push(Block::Para(format!(
         "Each trained model (seed) is one sample: its score is the mean over its {} inference rollouts. Per \
@@ -493,6 +578,7 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::Claim])
                   Fig. 2: mean over seeds with its 95 % bootstrap band; dashed grey: cost limit."
             .into(),
     });
+    learner_blocks(r, &mut d);
     if let Some(st) = &r.study {
         for b in st.blocks() {
             d.push(b);
