@@ -25,12 +25,14 @@ pub struct NetworkConfig {
     pub d_ff: usize,
     /// Hidden width of the MLP decoders. Default: 64.
     pub head_hidden: usize,
-    /// Initial policy log-std (normalised action units). Default: −3.5 (σ ≈ 0.03, ≈ 0.6° per
-    /// step at the 20° action scale). Per-step white action noise accelerates the web, and its
-    /// added mass turns that into high-frequency lift: measured on the towing-tank simulator
-    /// around an imitated gait, σ = 0.15 raised the average cost from 0.02 to 0.29 N and made
-    /// the dominant `Fz` frequency the noise's (H = 6 steps instead of 28); σ = 0.05 still gave
-    /// 0.14 N and H = 5–7; σ = 0.02–0.03 keeps H right and adds ≈ 0.05–0.08 N.
+    /// Initial policy log-std (normalised action units); with `policy_std = "fixed"` (the
+    /// default) also its value for the whole run. Default: −3.5 (σ ≈ 0.03, ≈ 0.6° per step at
+    /// the 20° action scale). Per-step white action noise accelerates the web, and its added
+    /// mass turns that into high-frequency lift: measured on the towing-tank simulator around an
+    /// imitated gait, σ = 0.15 raised the average cost from 0.02 to 0.29 N and made the dominant
+    /// `Fz` frequency the noise's (H = 6 steps instead of 28), and σ = 0.05 still gave 0.14 N;
+    /// at σ = 0.03 the trained policies' stochastic and mean-action costs differ little
+    /// (docs/decisions.md, "A small, fixed σ").
     pub log_std_init: f64,
     /// Longest sequence of one forward pass (RoPE table). Must cover an episode plus one
     /// observation, since the critics evaluate whole episodes. Default: 512.
