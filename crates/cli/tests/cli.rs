@@ -93,13 +93,16 @@ fn bf_search_writes_ranking_bf_gait_and_demonstrations() {
 fn bad_input_gives_a_clear_error_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("never");
-    let cases: [(&[&str], &str); 6] = [
+    let cases: [(&[&str], &str); 9] = [
         (&["sim", "--gait", "amp_hip=nan,amp_knee=0.5,freq_hz=0.5,phase=1,offset_hip=1,offset_knee=2"], "amp_hip"),
         (&["sim", "--gait", "amp_hip=0.5,freq_hz=0.5"], "amp_knee"),
         (&["sim", "--gait", "no/such/file.json"], "neither an existing file"),
         (&["sim", "--seconds", "-3"], "--seconds"),
         (&["sim", "--gait", "amp_hip=0.5,amp_knee=0.5,freq_hz=1e9,phase=1,offset_hip=1.6,offset_knee=2.9"], "Nyquist"),
         (&["bf-search", "--samples", "10", "--top", "2", "--demos", "5"], "--demos"),
+        (&["pid-plant", "--lambdas", "1.5,0.5"], "λ_lo < λ_hi"),
+        (&["pid-plant", "--lambdas", "1"], "exactly two"),
+        (&["pid-plant", "--episodes", "3"], "--episodes"),
     ];
     for (args, needle) in cases {
         let mut a: Vec<&str> = args.to_vec();
@@ -109,6 +112,7 @@ fn bad_input_gives_a_clear_error_and_writes_nothing() {
         let msg = text(&o);
         assert!(msg.contains(needle), "{args:?}: expected {needle:?} in {msg}");
         assert!(!Path::new(&out).join("timeseries.csv").exists());
+        assert!(!Path::new(&out).exists(), "{args:?} created its output directory");
     }
 }
 

@@ -15,10 +15,9 @@
 //! 3. **Noise.** The episode-to-episode noise `σ` of `J_C` at fixed λ, from first differences
 //!    over the second half of every run (`sd(ΔJ)/√2` is the white part, free of slow drift).
 //! 4. **Gains** ([`design`]): Skogestad's SIMC rules for a PI controller on that model, with
-//!    the closed-loop time constant `τ_c = T` — the loop asks the learner for no faster change
-//!    than it makes on its own, so the proportional term's answer to the noise is the noise
-//!    expressed in λ (`σ/|K|`, filtered). The positional PID filters its error with an EMA of
-//!    factor α_p, a lag of `−1/ln α_p` episodes that joins the dead time. Then
+//!    his recommended closed-loop time constant `τ_c = θ'` ("tight control with good
+//!    robustness"), where the effective dead time `θ'` is the plant's plus the lag of the
+//!    positional PID's error filter (an EMA of factor α_p lags by `−1/ln α_p` episodes). Then
 //!    `K_P = T / (|K| (τ_c + θ'))`, `τ_I = min(T, 4(τ_c + θ'))`, `K_I = K_P / τ_I` per episode.
 //!    SIMC gives a first-order plant no derivative; Stooke et al.'s one-sided derivative of the
 //!    cost is kept as damping of cost rises, with `K_D` the largest gain whose answer to the
@@ -153,7 +152,9 @@ pub fn design(
     }
     let filter_lag = if alpha_p > 0.0 { -1.0 / alpha_p.ln() } else { 0.0 };
     let delay = plant.delay + filter_lag;
-    let tau_c = plant.lag;
+    // SIMC's recommended tuning; a plant with no dead time at all gets one episode, the
+    // sampling interval of a controller that acts once per episode.
+    let tau_c = delay.max(1.0);
     let kp = plant.lag / (plant.gain.abs() * (tau_c + delay));
     let tau_i = plant.lag.min(4.0 * (tau_c + delay));
     let ki = kp / tau_i;
@@ -208,11 +209,18 @@ mod tests {
 
     #[test]
     fn simc_gains_by_hand() {
-        // K = −0.1 N per unit λ, T = 30, θ = 1; α_p = 0 (no filter lag): τ_c = 30,
-        // K_P = 30 / (0.1 · 31) = 9.677, τ_I = min(30, 124) = 30, K_I = 0.3226.
-        let plant = Fopdt { gain: -0.1, lag: 30.0, delay: 1.0, rms_residual: 0.0 };
+        // K = −0.1 N per unit λ, T = 30, θ = 4; α_p = 0 (no filter lag): τ_c = θ = 4,
+        // K_P = 30 / (0.1 · 8) = 37.5, τ_I = min(30, 32) = 30, K_I = 1.25.
+        let plant = Fopdt { gain: -0.1, lag: 30.0, delay: 4.0, rms_residual: 0.0 };
         let d = design(plant, 0.05, 0.03, 0.0, 0.0, 1).unwrap();
-        assert!((d.kp - 30.0 / 3.1).abs() < 1e-9 && (d.ki - 30.0 / 3.1 / 30.0).abs() < 1e-9, "{d:?}");
+        assert!((d.kp - 37.5).abs() < 1e-9 && (d.ki - 1.25).abs() < 1e-9 && d.tau_c == 4.0, "{d:?}");
+        // A long dead time: τ_I = 4(τ_c + θ) once that is shorter than T. θ = 2, T = 100:
+        // K_P = 100 / (0.1 · 4) = 250, τ_I = min(100, 16) = 16.
+        let slow = design(Fopdt { lag: 100.0, delay: 2.0, ..plant }, 0.05, 0.03, 0.0, 0.0, 1).unwrap();
+        assert!((slow.kp - 250.0).abs() < 1e-9 && (slow.tau_i - 16.0).abs() < 1e-9, "{slow:?}");
+        // The EMA's lag joins the dead time: α_p = 0.8 adds −1/ln 0.8 = 4.48 episodes.
+        let filtered = design(plant, 0.05, 0.03, 0.8, 0.0, 1).unwrap();
+        assert!((filtered.tau_c - (4.0 - 1.0 / 0.8f64.ln())).abs() < 1e-12, "{filtered:?}");
         // Without filters the P term passes the noise whole (sd 1) and D = max(0, Δ) of white
         // noise has sd √2·√(1/2 − 1/2π) = 0.8525: K_D = K_P / 0.8525.
         assert!((d.kd - d.kp / (2.0f64.sqrt() * (0.5 - 0.5 / std::f64::consts::PI).sqrt())).abs() < 1e-9);

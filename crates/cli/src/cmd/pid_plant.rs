@@ -28,8 +28,9 @@ pub struct PidPlantArgs {
     /// Method whose plant is measured (a Lagrangian preset).
     #[arg(long, default_value = "cppo-pid")]
     pub algo: String,
-    /// The two fixed multipliers λ_lo, λ_hi (comma-separated), around the operating point.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0.5, 1.5])]
+    /// The two fixed multipliers λ_lo, λ_hi (comma-separated): a small step around the λ the
+    /// controller works at, so that the response is the plant's small-signal one.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![1.0, 1.5])]
     pub lambdas: Vec<f64>,
     /// Training seeds; each is run at both levels.
     #[arg(long, value_delimiter = ',', default_values_t = vec![0, 1, 2])]
@@ -198,7 +199,7 @@ pub fn run(args: &PidPlantArgs) -> Result<()> {
         gains.noise_sd, gains.eval_spread
     );
     println!(
-        "gains (SIMC, τ_c = T = {:.1}, EMA lag {:.1}, τ_I = {:.1}): λ jitter from the noise ≈ {:.3}",
+        "gains (SIMC, τ_c = θ' = {:.1} with the EMA's lag {:.1}, τ_I = {:.1}): λ jitter from the noise ≈ {:.3}",
         gains.tau_c, gains.filter_lag, gains.tau_i, gains.lambda_jitter
     );
     println!(
