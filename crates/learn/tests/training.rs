@@ -75,8 +75,14 @@ fn every_preset_trains_and_logs_finite_numbers() {
         let mut env = Oscillator::new(STEPS);
         let mut t = trainer(cfg.clone());
         let logs = run(&mut t, &mut env, 3);
+        let pid = cfg.cost_handling == CostHandling::Lagrangian;
         for l in &logs {
             for (name, v) in l.columns() {
+                // The PID's terms exist only where a PID runs; NaN elsewhere.
+                if ["PID/P", "PID/I", "PID/D"].contains(&name.as_str()) {
+                    assert_eq!(v.is_finite(), pid, "{p}: {name} = {v}");
+                    continue;
+                }
                 assert!(v.is_finite(), "{p}: {name} = {v}");
             }
             assert_eq!(l.ep_len, STEPS);
@@ -435,8 +441,18 @@ fn digest(logs: &[EpisodeLog], t: &Trainer) -> u64 {
     };
     for l in logs {
         for (k, v) in l.columns() {
-            let added_since =
-                ["Metrics/CycleLengthRaw", "Metrics/CycleConfidence", "Metrics/CycleClosure", "Eval/CycleLength"];
+            let added_since = [
+                "Metrics/CycleLengthRaw",
+                "Metrics/CycleConfidence",
+                "Metrics/CycleClosure",
+                "Eval/CycleLength",
+                "PID/P",
+                "PID/I",
+                "PID/D",
+                "Train/KLMax",
+                "Train/LargeKLShare",
+                "Train/StoppedEarly",
+            ];
             if !k.starts_with("Time/") && !added_since.contains(&k.as_str()) {
                 eat(v.to_bits());
             }
@@ -452,14 +468,30 @@ fn digest(logs: &[EpisodeLog], t: &Trainer) -> u64 {
 
 /// The single-constraint run is the trainer's from before several constraints existed, bit for
 /// bit: the digests were computed by this same test with the code of commit 0891020 (the last
-/// one before `[[constraints]]`), on both engines.
+/// one before `[[constraints]]`), on both engines. The learner's later fixes are undone by the
+/// overrides the reproduction's "old learner" uses (its `[fixes]` stage), so this also shows
+/// that those overrides give the old learner exactly.
 #[test]
 fn the_single_constraint_run_is_bit_identical_to_the_trainer_before_several_constraints() {
     for (engine, want) in
         [(UpdateEngine::Native, 0xdd17_6914_2eba_6ef2_u64), (UpdateEngine::Burn, 0x1144_e937_d167_6549)]
     {
         // The cycle rule of that time, and only the columns it logged.
-        let mut cfg = PpoConfig { update_engine: engine, ..small_config(3) };
+        let mut cfg = PpoConfig {
+            update_engine: engine,
+            cycle_clip: safeswim_learn::config::CycleClip::Literal,
+            kl_stop: safeswim_learn::config::KlStop::Epoch,
+            policy_std: safeswim_learn::config::PolicyStd::Learned,
+            ..small_config(3)
+        };
+        cfg.pid = safeswim_learn::pid::PidConfig {
+            kp: 1.0,
+            ki: 0.2,
+            kd: 0.5,
+            anti_windup: false,
+            lambda_max: Some(1e9),
+            ..cfg.pid
+        };
         cfg.cycle_detection.method = safeswim_core::spectrum::CycleMethod::Fundamental;
         let mut t = trainer(cfg);
         let logs = run(&mut t, &mut Oscillator::new(STEPS), 4);
