@@ -32,6 +32,8 @@ pub fn last_evaluations(dir: &Path, episodes: u64, k: usize) -> Result<EvalRepor
     }
     let rollouts = rows[rows.len() - k..]
         .iter()
+        // progress.csv keeps an evaluation's reward, cost and H, not its seed, length or
+        // confidence: the episode index stands in for the seed, the rest is left empty.
         .map(|&i| EvalRollout {
             env_seed: ep[i] as u64,
             episode_reward: ret[i],
