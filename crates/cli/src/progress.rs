@@ -87,6 +87,16 @@ impl ProgressLog {
         let i = self.header.iter().position(|h| h == name)?;
         Some(self.rows.iter().map(|r| r[i]).collect())
     }
+
+    /// The file it was read from or is written to.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The column `name`, or an error naming the file and the missing column.
+    pub fn require(&self, name: &str) -> Result<Vec<f64>> {
+        self.column(name).with_context(|| format!("{}: no column {name}", self.path.display()))
+    }
 }
 
 #[cfg(test)]

@@ -41,15 +41,9 @@ pub struct PidPlantArgs {
     /// More learner overrides (`--set` syntax) for every run, after the fixed λ.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// Simulator parameter file; the embedded default when omitted.
-    #[arg(long)]
-    pub params: Option<PathBuf>,
-    /// Demonstrations (phase clock and start pose of the episodes).
-    #[arg(long, default_value = "runs/bf-search/demonstrations.json")]
-    pub demos: PathBuf,
-    /// Imitation model the runs start from.
-    #[arg(long, default_value = "runs/il/model.ckpt")]
-    pub il: PathBuf,
+    /// Simulator parameters, demonstrations and imitation model of every run.
+    #[command(flatten)]
+    pub start: crate::cmd::train::StartFiles,
     /// Output directory (runs and `plant.json`).
     #[arg(long, default_value = "runs/pid-plant")]
     pub out: PathBuf,
@@ -120,9 +114,9 @@ pub fn run(args: &PidPlantArgs) -> Result<()> {
         base: Base {
             preset: Some(preset.name().into()),
             episodes: Some(args.episodes),
-            params: args.params.as_ref().map(abs).transpose()?,
-            demos: Some(abs(&args.demos)?),
-            il: Some(abs(&args.il)?),
+            params: args.start.params.as_ref().map(abs).transpose()?,
+            demos: Some(abs(&args.start.demos)?),
+            il: Some(abs(&args.start.il)?),
             ..Base::default()
         },
         group: groups,
@@ -144,12 +138,11 @@ pub fn run(args: &PidPlantArgs) -> Result<()> {
         for &seed in &args.seeds {
             let dir = RunDir::at(&root.join(run_dir_name(l, seed)));
             let log = dir.read_progress(n)?;
-            let col = |name: &str| log.column(name).with_context(|| format!("{}: no {name}", dir.root().display()));
-            let cost = col("Metrics/EpAvgCost")?;
+            let cost = log.require("Metrics/EpAvgCost")?;
             if cost.len() < n {
                 bail!("{}: {} of {n} episodes logged", dir.root().display(), cost.len());
             }
-            let ev: Vec<f64> = col("Eval/EpAvgCost")?.into_iter().filter(|v| v.is_finite()).collect();
+            let ev: Vec<f64> = log.require("Eval/EpAvgCost")?.into_iter().filter(|v| v.is_finite()).collect();
             costs[i].push(cost);
             evals[i].push(ev[ev.len().saturating_sub(LAST_EVALS)..].to_vec());
         }

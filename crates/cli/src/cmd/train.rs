@@ -44,15 +44,9 @@ pub struct TrainArgs {
     /// Override a configuration value after the preset, e.g. `--set pid.kp=0.5` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// Simulator parameter file (TOML); the embedded default when omitted.
-    #[arg(long)]
-    pub params: Option<PathBuf>,
-    /// Demonstrations (phase clock and start pose of the episodes).
-    #[arg(long, default_value = "runs/bf-search/demonstrations.json")]
-    pub demos: PathBuf,
-    /// Imitation model every IL-initialised preset starts from (`safeswim imitate`).
-    #[arg(long, default_value = "runs/il/model.ckpt")]
-    pub il: PathBuf,
+    /// Simulator parameters, demonstrations and imitation model.
+    #[command(flatten)]
+    pub start: StartFiles,
     /// Run directory; `runs/train/<algo>-s<seed>` when omitted.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -73,6 +67,20 @@ pub struct TrainArgs {
     /// 0: one per core, up to 3.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+}
+
+/// The files a training run starts from; shared by every command that trains.
+#[derive(Debug, Clone, Args)]
+pub struct StartFiles {
+    /// Simulator parameter file (TOML); the embedded default when omitted.
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Demonstrations (phase clock and start pose of the episodes).
+    #[arg(long, default_value = "runs/bf-search/demonstrations.json")]
+    pub demos: PathBuf,
+    /// Imitation model every IL-initialised preset starts from (`safeswim imitate`).
+    #[arg(long, default_value = "runs/il/model.ckpt")]
+    pub il: PathBuf,
 }
 
 /// A training run in progress: its directory, env, trainer and logs.
@@ -164,8 +172,8 @@ pub fn resolve_config(args: &TrainArgs) -> Result<(Preset, PpoConfig)> {
 
 fn start(args: &TrainArgs) -> Result<Session> {
     let (preset, cfg) = resolve_config(args)?;
-    let params = load_params(args.params.as_deref())?;
-    let demos = load_demos(&args.demos)?;
+    let params = load_params(args.start.params.as_deref())?;
+    let demos = load_demos(&args.start.demos)?;
     let (phase_clock_hz, reset_pose) = env_settings(&demos, &params);
     let dir =
         RunDir::at(&args.out.clone().unwrap_or_else(|| format!("runs/train/{}-s{}", preset.name(), args.seed).into()));
@@ -173,10 +181,11 @@ fn start(args: &TrainArgs) -> Result<Session> {
         bail!("{} already holds a run; continue it with --resume {0} or choose another --out", dir.root().display());
     }
     let init = if cfg.il_init {
-        if !args.il.exists() {
-            bail!("imitation model {} not found: run `safeswim imitate` first (or pass --il FILE)", args.il.display());
+        let il = &args.start.il;
+        if !il.exists() {
+            bail!("imitation model {} not found: run `safeswim imitate` first (or pass --il FILE)", il.display());
         }
-        Initialization::Imitation(Box::new(ModelSnapshot::load(&args.il).context("loading the imitation model")?))
+        Initialization::Imitation(Box::new(ModelSnapshot::load(il).context("loading the imitation model")?))
     } else {
         Initialization::Scratch
     };
@@ -186,7 +195,7 @@ fn start(args: &TrainArgs) -> Result<Session> {
         seed: args.seed,
         phase_clock_hz,
         reset_pose,
-        il_model: cfg.il_init.then(|| args.il.clone()),
+        il_model: cfg.il_init.then(|| args.start.il.clone()),
     };
     write_atomic(&dir.info(), serde_json::to_string_pretty(&info)?.as_bytes())?;
     write_atomic(&dir.config(), cfg.to_toml()?.as_bytes())?;

@@ -121,6 +121,8 @@ struct WorkerReport {
     cycle: Option<f64>,
     log_ratio: Vec<f64>,
     grad_norm: f64,
+    /// The policy's minibatch was over the KL limit and took no step.
+    held: bool,
 }
 
 /// The hand-written update engine: layouts of the networks, their activation tapes and
@@ -304,9 +306,9 @@ impl NativeEngine {
             segments.shuffle(rng);
             let mut held = false;
             for seg in &segments {
-                let (losses, log_ratio, norm_pi) = self.train_segment(batch, seg.clone(), s, true);
+                let (losses, log_ratio, norm_pi, policy_held) = self.train_segment(batch, seg.clone(), s, true);
                 tally.segment(&losses, norm_pi, &log_ratio, &batch.upper[seg.clone()], s.clip_eps);
-                held = s.minibatch_kl_limit().is_some_and(|limit| approx_kl(&log_ratio) > limit);
+                held = policy_held;
                 if held {
                     break;
                 }
@@ -330,22 +332,23 @@ impl NativeEngine {
     ) -> Result<(SegmentLosses, Vec<BTreeMap<String, crate::nets::NamedTensor>>), String> {
         check_targets(agent, batch)?;
         self.load(agent, opt)?;
-        let (losses, _, _) = self.train_segment(batch, seg, s, false);
+        let (losses, ..) = self.train_segment(batch, seg, s, false);
         let w = self.workers.as_ref().ok_or("no networks")?;
         Ok((losses, w.iter().map(|w| w.net.layout.unflatten(&w.grad)).collect()))
     }
 
     /// Forward, loss and backward of every network on one segment, then (with `step`)
-    /// clipping and Adam. Returns the losses, the actor's log-ratios and its gradient norm.
+    /// clipping and Adam. Returns the losses, the actor's log-ratios, its gradient norm and
+    /// whether the KL stop held the policy on this segment.
     fn train_segment(
         &mut self,
         batch: &EpisodeBatch,
         seg: Range<usize>,
         s: &UpdateSettings,
         step: bool,
-    ) -> (SegmentLosses, Vec<f64>, f64) {
+    ) -> (SegmentLosses, Vec<f64>, f64, bool) {
         let Some(workers) = self.workers.as_mut() else {
-            return (SegmentLosses::default(), Vec::new(), 0.0);
+            return (SegmentLosses::default(), Vec::new(), 0.0, false);
         };
         let ctx = seg.start.saturating_sub(s.window - 1);
         let x = &batch.observations[ctx * OBS_DIM..seg.end * OBS_DIM];
@@ -372,7 +375,7 @@ impl NativeEngine {
         };
         let vc = rc.iter().map(|r| r.loss).sum();
         let losses = SegmentLosses { actor: rp.loss, step: rp.step, cycle: rp.cycle, vr: rr.loss, vc };
-        (losses, rp.log_ratio, rp.grad_norm)
+        (losses, rp.log_ratio, rp.grad_norm, rp.held)
     }
 }
 
@@ -410,7 +413,6 @@ impl Pass<'_> {
         w.d_out.clear();
         w.d_out.resize(out.len(), 0.0);
         let mut report = WorkerReport::default();
-        let mut held = false;
         match role {
             Role::Policy => {
                 let ls_at = w.net.layout.log_std().unwrap_or(0);
@@ -427,7 +429,7 @@ impl Pass<'_> {
                 };
                 let o = actor_loss(out, log_std, &targets, &mut w.d_out, &mut w.grad[ls_at..ls_at + ACT_DIM]);
                 // Past the KL limit the critics still learn from the minibatch; the policy does not.
-                held = s.minibatch_kl_limit().is_some_and(|limit| approx_kl(&o.log_ratio) > limit);
+                report.held = s.holds_minibatch(approx_kl(&o.log_ratio));
                 report.loss = o.actor;
                 report.step = o.step;
                 report.cycle = o.cycle;
@@ -451,7 +453,7 @@ impl Pass<'_> {
             w.grad[ls_at..ls_at + ACT_DIM].iter_mut().for_each(|g| *g = 0.0);
         }
         report.grad_norm = w.grad.iter().map(|&g| f64::from(g) * f64::from(g)).sum::<f64>().sqrt();
-        if self.step && !held {
+        if self.step && !report.held {
             let lr = if role == Role::Policy { s.actor_lr } else { s.critic_lr };
             let factor = clip_factor(report.grad_norm, s.max_grad_norm);
             let Worker { net, grad, adam, .. } = w;

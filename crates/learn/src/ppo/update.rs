@@ -83,6 +83,12 @@ impl UpdateSettings {
         }
     }
 
+    /// Whether a minibatch whose KL from the old policy is `kl` is held: no policy step on it,
+    /// and the update ends after it.
+    pub fn holds_minibatch(&self, kl: f64) -> bool {
+        self.minibatch_kl_limit().is_some_and(|limit| kl > limit)
+    }
+
     /// The epoch-mean KL that ends the update after its epoch (the per-epoch stop), else none.
     fn epoch_kl_limit(&self) -> Option<f64> {
         match self.kl_stop {
@@ -448,7 +454,8 @@ pub fn ppo_update(
             let norm_pi = global_grad_norm(&agent.policy, &g_pi);
             let norm_vr = global_grad_norm(&agent.reward_critic, &g_vr);
             let norm_vc: Vec<f64> = agent.cost_critics().zip(&g_vc).map(|(c, g)| global_grad_norm(c, g)).collect();
-            held = s.minibatch_kl_limit().is_some_and(|limit| approx_kl(&g.log_ratio) > limit);
+            let kl = tally.segment(&losses, norm_pi, &g.log_ratio, &batch.upper[seg.clone()], s.clip_eps);
+            held = s.holds_minibatch(kl);
             let Agent { policy, reward_critic, cost_critic, extra_cost_critics } = agent;
             let clip = |n| clip_factor(n, s.max_grad_norm);
             // One optimiser per cost critic, checked above.
@@ -467,7 +474,6 @@ pub fn ppo_update(
                 cost_critic,
                 extra_cost_critics,
             };
-            tally.segment(&losses, norm_pi, &g.log_ratio, &batch.upper[seg.clone()], s.clip_eps);
             if held {
                 break;
             }

@@ -124,6 +124,7 @@ pub fn judged(r: &Results) -> Vec<JudgedClaim> {
     let late = Results {
         profile: r.profile.clone(),
         cost_limit: r.cost_limit,
+        eval_every: r.eval_every,
         methods: r.late.clone(),
         late: Vec::new(),
         gaits: Vec::new(),

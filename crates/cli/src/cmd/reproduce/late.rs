@@ -8,8 +8,9 @@
 //! feasibility and the towing-tank claims on both, and says which is which.
 
 use super::summary::MethodEval;
+use crate::progress::ProgressLog;
 use crate::run_dir::RunDir;
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use safeswim_learn::eval::{EvalReport, EvalRollout};
 use std::path::Path;
 
@@ -17,16 +18,19 @@ use std::path::Path;
 /// [`EvalReport`] with one "rollout" per evaluation, so that its means are the run's
 /// end-of-training scores. An error when the run logged fewer than `k`.
 pub fn last_evaluations(dir: &Path, episodes: u64, k: usize) -> Result<EvalReport> {
-    let run = RunDir::at(dir);
-    let log = run.read_progress(episodes as usize)?;
-    let col = |name: &str| log.column(name).with_context(|| format!("{}: no {name}", dir.display()));
+    logged_evaluations(&RunDir::at(dir).read_progress(episodes as usize)?, k)
+}
+
+/// [`last_evaluations`] of a `progress.csv` already read.
+pub fn logged_evaluations(log: &ProgressLog, k: usize) -> Result<EvalReport> {
+    let col = |name: &str| log.require(name);
     let (ret, cost, ep, h) =
         (col("Eval/EpRet")?, col("Eval/EpAvgCost")?, col("Train/Episode")?, col("Eval/CycleLength")?);
     let rows: Vec<usize> = (0..ret.len()).filter(|&i| ret[i].is_finite() && cost[i].is_finite()).collect();
     if rows.len() < k {
         bail!(
             "{}: {} periodic evaluations, the end-of-training score needs the last {k} (eval_every too large?)",
-            dir.display(),
+            log.path().display(),
             rows.len()
         );
     }

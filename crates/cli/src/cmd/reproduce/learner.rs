@@ -3,12 +3,12 @@
 //! with learner overrides, and both are judged on the final snapshot and over the end of
 //! training.
 
-use super::late::last_evaluations;
+use super::late::logged_evaluations;
 use super::profile::Profile;
 use super::settle::{self, Settling};
 use crate::run_dir::RunDir;
-use anyhow::{Context, Result};
-use safeswim_learn::eval::EvalReport;
+use anyhow::Result;
+use safeswim_learn::eval::{mean_std, EvalReport};
 use safeswim_learn::ppo::update::KL_LARGE;
 use safeswim_learn::preset::Preset;
 use serde::Serialize;
@@ -113,11 +113,10 @@ pub struct MethodFigures {
 
 /// Figures of the run in `dir` with its final evaluation `eval`.
 pub fn run_figures(p: &Profile, dir: &Path, seed: u64, eval: &EvalReport, cost_limit: f64) -> Result<RunFigures> {
-    let late = last_evaluations(dir, p.train.episodes, p.eval.last_evals)?;
     let log = RunDir::at(dir).read_progress(p.train.episodes as usize)?;
-    let col = |name: &str| log.column(name).with_context(|| format!("{}: no {name}", dir.display()));
-    let kl = col("Train/KLMax")?;
-    let lambda = col("Metrics/LagrangeMultiplier")?;
+    let late = logged_evaluations(&log, p.eval.last_evals)?;
+    let kl = log.require("Train/KLMax")?;
+    let lambda = log.require("Metrics/LagrangeMultiplier")?;
     let s: Settling = settle::assess_log(&log, cost_limit);
     Ok(RunFigures {
         seed,
@@ -153,20 +152,15 @@ pub fn method_figures(
     Ok(MethodFigures { method: method.into(), label: label.into(), preset: preset.name().into(), runs })
 }
 
-fn mean(v: impl Iterator<Item = f64>) -> f64 {
-    let v: Vec<f64> = v.collect();
-    v.iter().sum::<f64>() / v.len().max(1) as f64
-}
-
-fn sd(v: &[f64]) -> f64 {
-    let m = mean(v.iter().copied());
-    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len().max(2) - 1) as f64).sqrt()
-}
-
 impl MethodFigures {
+    /// Mean and sample standard deviation of `f` over the seeds.
+    fn stats(&self, f: impl Fn(&RunFigures) -> f64) -> (f64, f64) {
+        mean_std(&self.runs.iter().map(f).collect::<Vec<_>>())
+    }
+
     fn pm(&self, f: impl Fn(&RunFigures) -> f64, digits: usize) -> String {
-        let v: Vec<f64> = self.runs.iter().map(f).collect();
-        format!("{:.*} ± {:.*}", digits, mean(v.iter().copied()), digits, sd(&v))
+        let (m, s) = self.stats(f);
+        format!("{:.*} ± {:.*}", digits, m, digits, s)
     }
 
     /// The report row: reward, cost, end-of-training cost, settled runs, violation rates,
@@ -184,7 +178,7 @@ impl MethodFigures {
             format!("{}/{n}", count(&|r| r.settled)),
             format!("{}/{n}", count(&|r| r.cost > cost_limit)),
             format!("{}/{n}", count(&|r| r.late_cost > cost_limit)),
-            format!("{:.1} %", 100.0 * mean(self.runs.iter().map(|r| r.large_kl_share))),
+            format!("{:.1} %", 100.0 * self.stats(|r| r.large_kl_share).0),
             format!("{:.2}", self.runs.iter().map(|r| r.final_lambda).fold(f64::NEG_INFINITY, f64::max)),
         ]
     }

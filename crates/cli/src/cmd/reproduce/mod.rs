@@ -668,7 +668,8 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
 
     stage(7, "figures and report");
     let t = Instant::now();
-    let cost_limit = RunDir::at(&l.run(p.presets()?[0], p.train.seeds[0])).read_config()?.cost_limit;
+    let first = RunDir::at(&l.run(p.presets()?[0], p.train.seeds[0])).read_config()?;
+    let (cost_limit, eval_every) = (first.cost_limit, first.eval_every);
     let settling = settle_runs(&p, &l, cost_limit)?;
     let study = stage_study(&p, &l, cost_limit)?;
     let robustness = stage_robustness(&p, &l, !args.no_progress)?;
@@ -680,6 +681,7 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
     let results = Results {
         profile: p.clone(),
         cost_limit,
+        eval_every,
         methods,
         late,
         gaits,

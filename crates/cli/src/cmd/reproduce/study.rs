@@ -40,7 +40,7 @@ pub fn final_lambdas(dir: &RunDir, episodes: u64, second: &str) -> Result<[f64; 
     let log = dir.read_progress(episodes as usize)?;
     let last = |name: &str| -> Result<f64> {
         let col = format!("Metrics/LagrangeMultiplier/{name}");
-        log.column(&col).and_then(|c| c.last().copied()).with_context(|| format!("{}: no {col}", dir.root().display()))
+        log.require(&col)?.last().copied().with_context(|| format!("{}: no episode logged", dir.root().display()))
     };
     Ok([last(LIFT)?, last(second)?])
 }

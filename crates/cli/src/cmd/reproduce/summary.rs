@@ -84,6 +84,8 @@ pub struct Results {
     pub profile: Profile,
     /// Cost limit d of the runs.
     pub cost_limit: f64,
+    /// Episodes between the runs' periodic mean-action evaluations.
+    pub eval_every: u64,
     /// Table I rows (presets in profile order, then BF).
     pub methods: Vec<MethodEval>,
     /// The same methods scored over the end of training (each run's last periodic evaluations;
@@ -324,16 +326,6 @@ fn settling_rows(r: &Results) -> Vec<Vec<String>> {
     rows
 }
 
-/// Episodes between periodic evaluations of the main grid's runs (from the first run's config).
-fn eval_every(r: &Results) -> String {
-    r.profile
-        .train
-        .sets
-        .iter()
-        .find_map(|s| s.strip_prefix("eval_every=").map(str::to_string))
-        .unwrap_or_else(|| safeswim_learn::PpoConfig::default().eval_every.to_string())
-}
-
 /// The learner studies' sections: what each fix buys, and the training margin.
 fn learner_blocks(r: &Results, d: &mut Document) {
     let rows = |m: &[super::learner::MethodFigures]| m.iter().map(|f| f.row(r.cost_limit)).collect();
@@ -403,8 +395,7 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
          evaluated after its last episode); the towing-tank claims are judged once more **over the end of \
          training**, on the mean of each run's last {} periodic mean-action evaluations (every {} episode(s)), \
          which a run that holds its cost at d does not exceed by chance half of the time.",
-        p.eval.last_evals,
-        eval_every(r)
+        p.eval.last_evals, r.eval_every
     )));
     d.push(Block::Table {
         header: ["area", "claim", "judged on", "paper", "simulation", "holds here"]
