@@ -160,7 +160,7 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
         "old learner",
         "two-sided cycle clip alone",
         "Training margin",
-        "δ = 0.064 N",
+        "δ = 0.017 N",
     ] {
         assert!(md.contains(needle), "report.md lacks {needle:?}");
     }
@@ -190,20 +190,26 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
     };
     let old = config("acppo-pid@old");
     assert_eq!(
-        (get(&old, "cycle_clip"), get(&old, "kl_stop"), get(&old, "policy_std"), get(&old, "pid.ki")),
-        ("\"literal\"".into(), "\"epoch\"".into(), "\"learned\"".into(), "0.2".into())
+        (
+            get(&old, "cycle_clip"),
+            get(&old, "kl_stop"),
+            get(&old, "policy_std"),
+            get(&old, "pid.ki"),
+            get(&old, "actor_lr_schedule")
+        ),
+        ("\"literal\"".into(), "\"epoch\"".into(), "\"learned\"".into(), "0.2".into(), "\"constant\"".into())
     );
     let cycle_only = config("acppo-pid@only-cycle");
     assert_eq!(
-        (get(&cycle_only, "cycle_clip"), get(&cycle_only, "kl_stop")),
-        ("\"two_sided\"".into(), "\"epoch\"".into())
+        (get(&cycle_only, "cycle_clip"), get(&cycle_only, "kl_stop"), get(&cycle_only, "actor_lr_schedule")),
+        ("\"two_sided\"".into(), "\"epoch\"".into(), "\"constant\"".into())
     );
     let main = config("acppo-pid");
     assert_eq!(
-        (get(&main, "cycle_clip"), get(&main, "kl_stop"), get(&main, "pid.ki")),
-        ("\"two_sided\"".into(), "\"minibatch\"".into(), "0.053".into())
+        (get(&main, "cycle_clip"), get(&main, "kl_stop"), get(&main, "pid.ki"), get(&main, "actor_lr_schedule")),
+        ("\"two_sided\"".into(), "\"minibatch\"".into(), "0.0503".into(), "\"linear\"".into())
     );
-    assert_eq!(get(&config("cppo-pid@margin-0.064"), "pid.margin"), "0.064");
+    assert_eq!(get(&config("cppo-pid@margin-0.017"), "pid.margin"), "0.017");
     assert!(!out.join("train/cppo-pid@only-cycle-s0").exists(), "the cycle fix does not concern CPPO-PID");
     let studies: serde_json::Value = serde_json::from_str(&read(&out.join("learner.json"))).unwrap();
     let methods = |k: &str| -> Vec<String> {
@@ -215,15 +221,17 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
             "cppo-pid@old",
             "cppo-pid@only-pid",
             "cppo-pid@only-kl",
+            "cppo-pid@only-lr",
             "cppo-pid",
             "acppo-pid@old",
             "acppo-pid@only-cycle",
             "acppo-pid@only-pid",
             "acppo-pid@only-kl",
+            "acppo-pid@only-lr",
             "acppo-pid"
         ]
     );
-    assert_eq!(methods("margins"), ["cppo-pid", "cppo-pid@margin-0.064", "acppo-pid", "acppo-pid@margin-0.064"]);
+    assert_eq!(methods("margins"), ["cppo-pid", "cppo-pid@margin-0.017", "acppo-pid", "acppo-pid@margin-0.017"]);
     // The randomised variant drew its parameters per episode, and the sweep covered every run.
     for seed in [0, 1] {
         let progress = read(&out.join(format!("train/acppo-pid+dr-s{seed}/progress.csv")));
@@ -247,8 +255,9 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
     let manifest = out.join("train/sweep/manifest.toml");
     let status = safeswim(&["sweep", "status", manifest.to_str().unwrap()]);
     // The main grid, the two variants, and the learner studies: CPPO-PID old / PID alone / KL
-    // alone, ACPPO-PID old / cycle alone / PID alone / KL alone, and one margin for each.
-    let n = 2 * (PRESETS.len() + 2 + 3 + 4 + 2);
+    // alone / LR alone, ACPPO-PID old / cycle alone / PID alone / KL alone / LR alone, and one
+    // margin for each.
+    let n = 2 * (PRESETS.len() + 2 + 4 + 5 + 2);
     assert!(
         text(&status).contains(&format!("{n} done, 0 running, 0 failed, 0 interrupted, 0 pending")),
         "{}",

@@ -104,6 +104,18 @@ pub enum PolicyStd {
     Learned,
 }
 
+/// How the actor's learning rate moves over a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LrSchedule {
+    /// `actor_lr` for every update.
+    Constant,
+    /// From `actor_lr` at the first episode's update linearly towards zero:
+    /// `actor_lr · (1 − k / episodes)` at episode `k` (OmniSafe's `linear_lr_decay`, its
+    /// default for every on-policy algorithm; default here; docs/decisions.md).
+    Linear,
+}
+
 /// Which implementation computes the PPO update. Both give the same update up to
 /// floating-point reassociation (the exactness tests hold them to 1e-5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -203,6 +215,8 @@ pub struct PpoConfig {
     pub kl_stop: KlStop,
     /// Actor learning rate. Default: 1e-4 (3e-4 gave first-epoch KLs of 0.04–0.15 at σ ≈ 0.03).
     pub actor_lr: f64,
+    /// How the actor's learning rate moves over the run. Default: `linear`.
+    pub actor_lr_schedule: LrSchedule,
     /// Learning rate of every critic (reward and costs). Default: 1e-3.
     pub critic_lr: f64,
     /// Global gradient-norm limit per network and step; `None` disables. Default: 0.5
@@ -267,6 +281,7 @@ impl Default for PpoConfig {
             target_kl: Some(0.02),
             kl_stop: KlStop::Minibatch,
             actor_lr: 1e-4,
+            actor_lr_schedule: LrSchedule::Linear,
             critic_lr: 1e-3,
             max_grad_norm: Some(0.5),
             adam: AdamConfig::default(),
@@ -304,6 +319,19 @@ impl PpoConfig {
     /// The config as TOML (every field, resolved).
     pub fn to_toml(&self) -> Result<String> {
         toml::to_string_pretty(self).map_err(|e| LearnError::ConfigParse(e.to_string()))
+    }
+
+    /// The actor's learning rate for the update of episode `episode` (0-based), per
+    /// [`Self::actor_lr_schedule`]: a function of the episode alone, so a resumed run steps
+    /// exactly as an uninterrupted one.
+    pub fn actor_lr_at(&self, episode: u64) -> f64 {
+        match self.actor_lr_schedule {
+            LrSchedule::Constant => self.actor_lr,
+            LrSchedule::Linear => {
+                let left = self.episodes.saturating_sub(episode) as f64 / self.episodes as f64;
+                self.actor_lr * left
+            }
+        }
     }
 
     /// Every constraint of the run, lift first, defaults resolved.
@@ -354,6 +382,19 @@ mod tests {
         let cfg = PpoConfig::default();
         let text = cfg.to_toml().unwrap();
         assert_eq!(PpoConfig::from_toml(&text).unwrap(), cfg);
+    }
+
+    #[test]
+    fn the_linear_schedule_is_torchs_linear_lr_to_zero_and_constant_is_flat() {
+        // torch's LinearLR(start 1, end 0, total_iters E), stepped once per epoch as OmniSafe
+        // does: the update of epoch k uses lr · (1 − k/E); by hand for E = 4.
+        let cfg = PpoConfig { episodes: 4, actor_lr: 2e-4, ..PpoConfig::default() };
+        for (k, want) in [2e-4, 1.5e-4, 1e-4, 0.5e-4, 0.0].into_iter().enumerate() {
+            assert!((cfg.actor_lr_at(k as u64) - want).abs() < 1e-18, "episode {k}");
+        }
+        let flat = PpoConfig { actor_lr_schedule: LrSchedule::Constant, ..cfg };
+        assert!((0..6).all(|k| flat.actor_lr_at(k) == 2e-4));
+        assert!(PpoConfig::from_toml("actor_lr_schedule = \"cosine\"").is_err());
     }
 
     #[test]

@@ -93,6 +93,9 @@ pub struct EpisodeLog {
     pub policy_std: f64,
     /// Mean actor gradient norm before clipping (`Train/GradNorm`).
     pub grad_norm: f64,
+    /// The actor's learning rate of this update (`Train/LR`, as OmniSafe names it).
+    #[serde(default)]
+    pub actor_lr: f64,
     /// Wall time of the rollout, s (`Time/Rollout`); not deterministic.
     pub time_rollout_s: f64,
     /// Wall time of the update, s (`Time/Update`); not deterministic.
@@ -164,6 +167,7 @@ impl EpisodeLog {
             ("Train/Entropy", self.entropy),
             ("Train/PolicyStd", self.policy_std),
             ("Train/GradNorm", self.grad_norm),
+            ("Train/LR", self.actor_lr),
             ("Time/Rollout", self.time_rollout_s),
             ("Time/Update", self.time_update_s),
         ];

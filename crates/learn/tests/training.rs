@@ -452,6 +452,7 @@ fn digest(logs: &[EpisodeLog], t: &Trainer) -> u64 {
                 "Train/KLMax",
                 "Train/LargeKLShare",
                 "Train/StoppedEarly",
+                "Train/LR",
             ];
             if !k.starts_with("Time/") && !added_since.contains(&k.as_str()) {
                 eat(v.to_bits());
@@ -482,6 +483,7 @@ fn the_single_constraint_run_is_bit_identical_to_the_trainer_before_several_cons
             cycle_clip: safeswim_learn::config::CycleClip::Literal,
             kl_stop: safeswim_learn::config::KlStop::Epoch,
             policy_std: safeswim_learn::config::PolicyStd::Learned,
+            actor_lr_schedule: safeswim_learn::config::LrSchedule::Constant,
             ..small_config(3)
         };
         cfg.pid = safeswim_learn::pid::PidConfig {
@@ -497,4 +499,26 @@ fn the_single_constraint_run_is_bit_identical_to_the_trainer_before_several_cons
         let logs = run(&mut t, &mut Oscillator::new(STEPS), 4);
         assert_eq!(digest(&logs, &t), want, "{engine:?}");
     }
+}
+
+/// The actor's schedule reaches the update: the first update is the constant rate's, the
+/// logged rate follows `lr · (1 − k/E)`, and from the second update on the weights part ways.
+#[test]
+fn the_linear_actor_schedule_acts_from_the_second_update() {
+    use safeswim_learn::config::LrSchedule;
+    let weights = |t: &Trainer| -> Vec<f32> { t.model().agent.to_named().into_iter().flat_map(|(_, t)| t.data).collect() };
+    let base = small_config(5);
+    let mut linear = trainer(PpoConfig { actor_lr_schedule: LrSchedule::Linear, ..base.clone() });
+    let mut constant = trainer(PpoConfig { actor_lr_schedule: LrSchedule::Constant, ..base.clone() });
+    let (mut env_l, mut env_c) = (Oscillator::new(STEPS), Oscillator::new(STEPS));
+    let (first_l, first_c) = (run(&mut linear, &mut env_l, 1), run(&mut constant, &mut env_c, 1));
+    assert_eq!(first_l, first_c);
+    assert_eq!(weights(&linear), weights(&constant));
+    let (rest_l, rest_c) = (run(&mut linear, &mut env_l, 3), run(&mut constant, &mut env_c, 3));
+    for (k, (l, c)) in first_l.iter().chain(&rest_l).zip(first_c.iter().chain(&rest_c)).enumerate() {
+        let left = (base.episodes - k as u64) as f64 / base.episodes as f64;
+        assert!((l.actor_lr - base.actor_lr * left).abs() < 1e-15, "episode {k}: {}", l.actor_lr);
+        assert_eq!(c.actor_lr, base.actor_lr, "episode {k}");
+    }
+    assert_ne!(weights(&linear), weights(&constant));
 }

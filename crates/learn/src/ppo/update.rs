@@ -46,7 +46,7 @@ pub struct UpdateSettings {
     pub target_kl: Option<f64>,
     /// Where the KL stop looks.
     pub kl_stop: KlStop,
-    /// Actor step size.
+    /// Actor step size of this update.
     pub actor_lr: f64,
     /// Critic step size.
     pub critic_lr: f64,
@@ -55,8 +55,14 @@ pub struct UpdateSettings {
 }
 
 impl UpdateSettings {
-    /// The settings `cfg` asks for.
+    /// The settings `cfg` asks for at its first update.
     pub fn from_config(cfg: &crate::config::PpoConfig) -> Self {
+        Self::at_episode(cfg, 0)
+    }
+
+    /// The settings `cfg` asks for at the update of episode `episode` (0-based): those of the
+    /// first update with the actor's learning rate at that point of its schedule.
+    pub fn at_episode(cfg: &crate::config::PpoConfig, episode: u64) -> Self {
         UpdateSettings {
             window: cfg.network.window,
             epochs: cfg.epochs,
@@ -68,7 +74,7 @@ impl UpdateSettings {
             learn_std: cfg.policy_std == PolicyStd::Learned,
             target_kl: cfg.target_kl,
             kl_stop: cfg.kl_stop,
-            actor_lr: cfg.actor_lr,
+            actor_lr: cfg.actor_lr_at(episode),
             critic_lr: cfg.critic_lr,
             max_grad_norm: cfg.max_grad_norm,
         }

@@ -397,7 +397,7 @@ impl Trainer {
             returns_c: adv.returns_c,
             period: cost.period_steps,
         };
-        let settings = UpdateSettings::from_config(c);
+        let settings = UpdateSettings::at_episode(c, k);
         // A module clone shares its tensors: this costs nothing.
         let agent = self.agent.clone();
         let (agent, stats) = match self.native.as_mut() {
@@ -487,6 +487,7 @@ impl Trainer {
             entropy,
             policy_std,
             grad_norm: stats.grad_norm_actor,
+            actor_lr: settings.actor_lr,
             time_rollout_s,
             time_update_s,
             constraints,

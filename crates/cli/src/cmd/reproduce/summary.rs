@@ -333,10 +333,11 @@ fn learner_blocks(r: &Results, d: &mut Document) {
     if !r.fixes.is_empty() {
         d.push(Block::Heading(2, "What each fix of the learner buys".into()));
         d.push(Block::Para(format!(
-            "The learner now follows its sources in three places (docs/decisions.md): the cycle loss's trust region \
+            "The learner now follows its sources in four places (docs/decisions.md): the cycle loss's trust region \
              (the paper's printed two-sided clip instead of each step's own sign), PID gains sized to the measured \
-             plant with conditional integration at λ's cap, and the KL stop before every minibatch's step with a \
-             fixed exploration σ. Each row trains the method on the same seeds with the old learner, with one fix \
+             plant with conditional integration at λ's cap, the KL stop before every minibatch's step with a fixed \
+             exploration σ, and the actor's learning rate decaying linearly to zero over the run (OmniSafe's \
+             default). Each row trains the method on the same seeds with the old learner, with one fix \
              alone, or with all of them (the main grid). Reward and cost are mean ± std over seeds, at the final \
              snapshot and over the last {k} evaluations; settled by the rule below; over d: seeds whose cost exceeds \
              d; updates with KL > 0.05: the share of updates whose largest minibatch KL (measured before that \
