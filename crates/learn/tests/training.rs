@@ -506,7 +506,7 @@ fn the_single_constraint_run_is_bit_identical_to_the_trainer_before_several_cons
 #[test]
 fn the_linear_actor_schedule_acts_from_the_second_update() {
     use safeswim_learn::config::LrSchedule;
-    let weights = |t: &Trainer| -> Vec<f32> { t.model().agent.to_named().into_iter().flat_map(|(_, t)| t.data).collect() };
+    let weights = |t: &Trainer| -> Vec<f32> { t.model().agent.to_named().into_values().flat_map(|t| t.data).collect() };
     let base = small_config(5);
     let mut linear = trainer(PpoConfig { actor_lr_schedule: LrSchedule::Linear, ..base.clone() });
     let mut constant = trainer(PpoConfig { actor_lr_schedule: LrSchedule::Constant, ..base.clone() });
