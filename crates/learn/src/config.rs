@@ -213,7 +213,8 @@ pub struct PpoConfig {
     pub target_kl: Option<f64>,
     /// Where the KL stop looks. Default: `minibatch`.
     pub kl_stop: KlStop,
-    /// Actor learning rate. Default: 1e-4 (3e-4 gave first-epoch KLs of 0.04–0.15 at σ ≈ 0.03).
+    /// Actor learning rate at the first update (`actor_lr_schedule` moves it from there).
+    /// Default: 1e-4 (3e-4 gave first-epoch KLs of 0.04–0.15 at σ ≈ 0.03).
     pub actor_lr: f64,
     /// How the actor's learning rate moves over the run. Default: `linear`.
     pub actor_lr_schedule: LrSchedule,
