@@ -223,7 +223,7 @@ pub fn closure_error(commands: &[JointPair], h: usize, start: usize) -> f64 {
 
 /// `H = ⌊P⌋`, at least [`MIN_PERIOD_STEPS`]; the tiny allowance keeps an exact integer period
 /// from flooring one step short through round-off.
-fn steps_of(period: f64) -> usize {
+pub fn steps_of(period: f64) -> usize {
     let h = (period + 1e-9).floor();
     if h.is_finite() && h >= MIN_PERIOD_STEPS as f64 {
         h as usize

@@ -31,6 +31,7 @@
 //! | `lift_variance` | number | variance of the filtered `Fz` (N²), ≥ 0 |
 //! | `average_cost` | number | mean half-cycle lift cost per step (N), ≥ 0; see [`crate::cost`] |
 //! | `period_steps` | integer | cycle length `H` used for the cost (steps), ≥ 2 |
+//! | `period` | number, optional | the refined period `P` whose half is the cost's lag (steps), with `⌊P⌋ = H`; files written before it existed read it as `H` |
 //! | `observations` | array of `T` arrays of 9 numbers | observation `t`: what the policy saw *before* choosing action `t`, entries in `observation_channels` order (rad, rad, rad/s, rad/s, –, –, N, N, N·m) |
 //! | `actions` | array of `T` arrays of 2 numbers | action `t`: the normalised joint-angle change, each in `[-1, 1]` |
 //!
@@ -63,6 +64,7 @@
 //!       "lift_variance": 0.012,
 //!       "average_cost": 0.31,
 //!       "period_steps": 33,
+//!       "period": 33.3,
 //!       "observations": [
 //!         [1.6, 3.4, 0.0, 0.0, 0.0, 1.0, 0.01, -0.02, 0.0],
 //!         [1.79, 3.52, 3.9, 2.1, 0.187, 0.982, 0.05, -0.07, 0.001]
@@ -132,6 +134,10 @@ pub struct Demonstration {
     pub average_cost: f64,
     /// Cycle length `H` used for the cost (steps).
     pub period_steps: usize,
+    /// The refined period `P` (steps, `⌊P⌋ = H`); `None` in files from before it was recorded,
+    /// read as `H` ([`Demonstration::cycle_period`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub period: Option<f64>,
     /// Observation `t`: what the policy saw before choosing action `t`.
     pub observations: Vec<[f64; OBS_DIM]>,
     /// Action `t`: normalised joint-angle change, each entry in `[-1, 1]`.
@@ -139,6 +145,11 @@ pub struct Demonstration {
 }
 
 impl Demonstration {
+    /// The period the cost's lag is half of (steps): `period`, or `H` for older files.
+    pub fn cycle_period(&self) -> f64 {
+        self.period.unwrap_or(self.period_steps as f64)
+    }
+
     /// Number of steps (observation–action pairs).
     pub fn steps(&self) -> usize {
         self.actions.len()
@@ -405,6 +416,11 @@ fn validate_demo(demo: usize, d: &Demonstration) -> Result<(), DemoError> {
     if d.period_steps < crate::spectrum::MIN_PERIOD_STEPS {
         return bad("period_steps", d.period_steps as f64, "a cycle needs at least 2 steps");
     }
+    if let Some(p) = d.period {
+        if !(p.is_finite() && crate::cycle::steps_of(p) == d.period_steps) {
+            return bad("period", p, "the refined period must be finite and floor to period_steps");
+        }
+    }
     if d.observations.len() != d.actions.len() {
         return Err(DemoError::LengthMismatch { demo, observations: d.observations.len(), actions: d.actions.len() });
     }
@@ -591,6 +607,7 @@ mod tests {
             lift_variance: 0.0123,
             average_cost: 0.31,
             period_steps: 44,
+            period: Some(44.44),
             observations,
             actions,
         }
@@ -700,6 +717,11 @@ mod tests {
         let mut s = set();
         s.demos[1].period_steps = 1;
         expect_invalid(&s, |e| matches!(e, DemoError::InvalidStatistic { field: "period_steps", .. }));
+        let mut s = set();
+        s.demos[1].period = Some(45.2);
+        expect_invalid(&s, |e| matches!(e, DemoError::InvalidStatistic { field: "period", .. }));
+        s.demos[1].period = Some(f64::NAN);
+        expect_invalid(&s, |e| matches!(e, DemoError::InvalidStatistic { field: "period", .. }));
     }
 
     #[test]

@@ -25,7 +25,7 @@
 //! // A lift signal that cancels perfectly across half a cycle costs nothing.
 //! let h = 20;
 //! let fz: Vec<f64> = (0..200).map(|t| (2.0 * std::f64::consts::PI * t as f64 / h as f64).sin()).collect();
-//! let c = cost::half_cycle_costs(&fz, h);
+//! let c = cost::half_cycle_costs(&fz, h as f64, cost::HalfCycleLag::Interpolated);
 //! assert!(c[h..].iter().all(|&x| x < 1e-9));
 //! let w = Wrench { fx: 0.2, ..Wrench::ZERO };
 //! assert_eq!(w.to_array()[0], 0.2);

@@ -11,16 +11,21 @@
 //!   ([`GaitCycleDetector`], same settings: commands first, then the lift) over the last
 //!   `window` steps (or all of them while fewer have arrived) and keeps the estimate; when
 //!   detection fails it holds the last good `H`;
-//! - the cost of step `t` is `|Fz_t + Fz_{t−⌊H_t/2⌋}|` with the `H_t` in force at `t`, and
-//!   `|Fz_t|` while `t < ⌊H_t/2⌋`: the zero-padded start the trainer uses.
+//! - the cost of step `t` is `|Fz_t + Fz(t − P_t/2)|` with the period `P_t` in force at `t`,
+//!   read by the detection's [`crate::cost::HalfCycleLag`] (interpolated between samples by
+//!   default), with zeros before the episode: the trainer's zero-padded start.
 //!
-//! How it relates to the episode-level cost: on a steady periodic gait the detector sees the same
-//! cycle frequency in any window of at least about two cycles, so after the warm-up the online
-//! `H` equals the episode's `H` and every later per-step cost is the very same number (a test
-//! checks this). The two differ where the gait is not steady: the online cost lags (it is causal,
-//! it uses the fallback at first and then windows that mix the old and the new cycle), while the
-//! episode-level one uses a single `H` for every step, chosen with hindsight. The sum of the
-//! per-step costs is therefore an estimate of, not identical to, the trainer's episode cost.
+//! How it relates to the episode-level cost: on a steady periodic gait the detector finds the
+//! same cycle in any window of at least about two cycles, so after the warm-up the online `H`
+//! equals the episode's `H`, and its refined period `P` differs from the episode's only by the
+//! refinement's few hundredths of a step (each window is a different stretch of the record).
+//! Each later per-step cost then differs from the trainer's by at most half that difference
+//! times the largest step-to-step change of the lift, the interpolation's Lipschitz bound (a
+//! test checks this; with the `floor` lag they are the very same number). The two differ more
+//! where the gait is not steady: the online cost lags (it is causal, it uses the fallback at
+//! first and then windows that mix the old and the new cycle), while the episode-level one uses
+//! a single `P` for every step, chosen with hindsight. The sum of the per-step costs is
+//! therefore an estimate of, not identical to, the trainer's episode cost.
 //!
 //! ```
 //! use safeswim_core::online_cycle::{OnlineCycleConfig, OnlineCycleCost};
@@ -108,7 +113,8 @@ pub struct OnlineCycleCost {
     scratch: Vec<f64>,
     scratch_commands: Vec<JointPair>,
     steps: usize,
-    period: usize,
+    /// The period in force (steps, fractional).
+    period: f64,
     detected: bool,
 }
 
@@ -129,7 +135,7 @@ impl OnlineCycleCost {
             head: 0,
             scratch: Vec::with_capacity(cfg.window),
             steps: 0,
-            period: cfg.fallback_period_steps,
+            period: cfg.fallback_period_steps as f64,
             detected: false,
             cfg,
         })
@@ -145,12 +151,17 @@ impl OnlineCycleCost {
         self.filled = 0;
         self.head = 0;
         self.steps = 0;
-        self.period = self.cfg.fallback_period_steps;
+        self.period = self.cfg.fallback_period_steps as f64;
         self.detected = false;
     }
 
-    /// Cycle length in force (steps).
+    /// Cycle length in force, `H = ⌊P⌋` (steps).
     pub fn period_steps(&self) -> usize {
+        crate::cycle::steps_of(self.period)
+    }
+
+    /// The refined period `P` in force (steps, fractional).
+    pub fn period(&self) -> f64 {
         self.period
     }
 
@@ -173,6 +184,16 @@ impl OnlineCycleCost {
         Some(self.ring[(self.head + cap - 1 - back) % cap])
     }
 
+    /// The lift `back` steps before the latest sample, 0 before the episode (the ring holds every
+    /// lag the band allows).
+    fn lagged(&self, back: usize) -> f64 {
+        if back < self.steps {
+            self.past(back).unwrap_or(0.0)
+        } else {
+            0.0
+        }
+    }
+
     /// Adds the lift (N) and the joint command (rad) of the step just taken and returns its
     /// cost `c_t` (N).
     ///
@@ -190,11 +211,8 @@ impl OnlineCycleCost {
         {
             self.update();
         }
-        let lag = crate::cost::half_cycle_lag(self.period);
-        match self.past(lag) {
-            Some(prev) if self.steps > lag => (fz + prev).abs(),
-            _ => fz.abs(),
-        }
+        let lag = crate::cost::Lag::new(self.cfg.detection.half_cycle_lag.of(self.period));
+        (fz + lag.read(self.lagged(lag.whole), self.lagged(lag.whole + 1))).abs()
     }
 
     fn update(&mut self) {
@@ -208,7 +226,7 @@ impl OnlineCycleCost {
             self.scratch_commands.push(self.commands[(self.head + cap - 1 - back) % cap]);
         }
         if let Ok(est) = self.detector.detect(&self.scratch, &self.scratch_commands) {
-            self.period = est.period_steps;
+            self.period = est.period;
             self.detected = true;
         }
     }
@@ -217,7 +235,7 @@ impl OnlineCycleCost {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cost::half_cycle_costs;
+    use crate::cost::{half_cycle_costs, HalfCycleLag};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use rand_distr::{Distribution, Normal};
@@ -245,9 +263,11 @@ mod tests {
             .collect()
     }
 
-    /// The invariant the Python environments document: after the warm-up, the online `H` equals
-    /// the episode-level `H` and the per-step costs equal the trainer's exactly. Fails if the
-    /// online window or the lag indexing disagrees with `spectrum` + `cost`.
+    /// The invariant the Python environments document: after the warm-up, the online `H`
+    /// equals the episode-level `H`, and each per-step cost is the trainer's within the
+    /// interpolation's Lipschitz bound `|ΔP|/2 · max|Fz_k − Fz_{k−1}|`; with the `floor` lag
+    /// it is the trainer's exactly. Fails if the online window or the lag indexing disagrees
+    /// with `cycle` + `cost`.
     #[test]
     fn online_cost_agrees_with_the_episode_level_cost_on_a_steady_gait() {
         // The second harmonic weaker than the fundamental, and 3× stronger (two lift pulses per
@@ -257,22 +277,34 @@ mod tests {
         {
             let fz = paddling_lift(360, f0, a2, seed);
             let q: Vec<JointPair> = (0..360).map(|t| stroke(f0, t)).collect();
-            let mut det = GaitCycleDetector::new(CycleDetectionConfig::default());
-            let h = det.detect(&fz, &q).unwrap().period_steps;
-            assert!((h as f64 - 20.0 / f0).abs() <= 1.0, "f0 = {f0}, a2 = {a2}: H = {h}");
-            let offline = half_cycle_costs(&fz, h);
-            let mut online = OnlineCycleCost::new(OnlineCycleConfig::default()).unwrap();
-            let (mut hs, mut costs) = (Vec::new(), Vec::new());
-            for (&x, &c) in fz.iter().zip(&q) {
-                costs.push(online.push(x, c));
-                hs.push(online.period_steps());
-            }
-            // Warm-up ends at the first step after which H stays at the episode's value.
-            let settled = hs.iter().rposition(|&x| x != h).map_or(0, |i| i + 1);
-            // The window needs about two cycles before the estimate stops moving.
-            assert!(settled <= 3 * h, "f0 = {f0}: H settled only at step {settled}: {hs:?}");
-            for t in settled..360 {
-                assert_eq!(costs[t], offline[t], "f0 = {f0}, t = {t}");
+            let slope = fz.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+            for rule in [HalfCycleLag::Interpolated, HalfCycleLag::Floor] {
+                let detection = CycleDetectionConfig { half_cycle_lag: rule, ..Default::default() };
+                let cycle = GaitCycleDetector::new(detection).detect(&fz, &q).unwrap();
+                let h = cycle.period_steps;
+                assert!((h as f64 - 20.0 / f0).abs() <= 1.0, "f0 = {f0}, a2 = {a2}: H = {h}");
+                let offline = half_cycle_costs(&fz, cycle.period, rule);
+                let cfg = OnlineCycleConfig { detection, ..Default::default() };
+                let mut online = OnlineCycleCost::new(cfg).unwrap();
+                let (mut hs, mut ps, mut costs) = (Vec::new(), Vec::new(), Vec::new());
+                for (&x, &c) in fz.iter().zip(&q) {
+                    costs.push(online.push(x, c));
+                    hs.push(online.period_steps());
+                    ps.push(online.period());
+                }
+                // Warm-up ends at the first step after which H stays at the episode's value.
+                let settled = hs.iter().rposition(|&x| x != h).map_or(0, |i| i + 1);
+                // The window needs about two cycles before the estimate stops moving.
+                assert!(settled <= 3 * h, "f0 = {f0}: H settled only at step {settled}: {hs:?}");
+                for t in settled..360 {
+                    let dp = (ps[t] - cycle.period).abs();
+                    assert!(dp < 0.25, "f0 = {f0}, t = {t}: P {} against {}", ps[t], cycle.period);
+                    let bound = match rule {
+                        HalfCycleLag::Interpolated => 0.5 * dp * slope + 1e-12,
+                        HalfCycleLag::Floor => 0.0,
+                    };
+                    assert!((costs[t] - offline[t]).abs() <= bound, "f0 = {f0}, t = {t}, {rule:?}");
+                }
             }
         }
     }

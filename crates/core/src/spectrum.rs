@@ -44,6 +44,7 @@
 //! assert_eq!(est.period_steps, 44); // ⌊20 / 0.45⌋
 //! ```
 
+use crate::cost::HalfCycleLag;
 use realfft::num_complex::Complex;
 use realfft::{RealFftPlanner, RealToComplex};
 use serde::{Deserialize, Serialize};
@@ -130,6 +131,10 @@ pub struct CycleDetectionConfig {
     /// The signal is zero-padded to at least this many times its length (≥ 1). More padding
     /// locates the peak more finely at a proportional cost. Default: `8`.
     pub zero_pad_factor: usize,
+    /// How the lift cost's half-cycle lag is read from the period. Default: `"interpolated"`,
+    /// `P/2` between samples, the quadruped pairs' own offset; `"floor"` is the integer
+    /// `⌊⌊P⌋/2⌋` used before ([`crate::cost`]).
+    pub half_cycle_lag: HalfCycleLag,
 }
 
 impl Default for CycleDetectionConfig {
@@ -148,6 +153,7 @@ impl Default for CycleDetectionConfig {
             max_hz: 5.0,
             drift_cutoff_hz: 0.1,
             zero_pad_factor: 8,
+            half_cycle_lag: HalfCycleLag::Interpolated,
         }
     }
 }

@@ -6,7 +6,7 @@
 //! each test warms the code up, then asserts that a second pass allocates nothing. A stray
 //! `Vec` or `format!` on these paths makes the count non-zero and the test fail.
 
-use safeswim_core::cost::{average_cost, half_cycle_costs_into};
+use safeswim_core::cost::{average_cost, half_cycle_costs_into, HalfCycleLag};
 use safeswim_core::decimate::{DecimationMode, Decimator};
 use safeswim_core::kalman::{KalmanConfig, ScalarKalman, WrenchKalman};
 use safeswim_core::spectrum::{CycleDetectionConfig, CycleDetector};
@@ -95,8 +95,8 @@ fn episode_cost_allocates_nothing_with_a_reused_buffer() {
     let mut costs = Vec::with_capacity(360);
     let mut mean = 0.0;
     let n = allocations(|| {
-        half_cycle_costs_into(&fz, 44, &mut costs);
-        mean = average_cost(&fz, 44);
+        half_cycle_costs_into(&fz, 44.4, HalfCycleLag::Interpolated, &mut costs);
+        mean = average_cost(&fz, 44.4, HalfCycleLag::Interpolated);
     });
     assert_eq!(n, 0, "cost allocated {n} times");
     assert_eq!(costs.len(), 360);

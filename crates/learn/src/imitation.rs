@@ -15,7 +15,7 @@
 //!
 //! **Critic pre-fit** (`critic_prefit`, default on). The reward after step `t` is
 //! `r_t = reward_gain · Fx_{t+1}` (the filtered thrust of the next observation) and the cost is
-//! the half-cycle cost of the next observations' `Fz` with the demonstration's own `H`. Targets
+//! the half-cycle cost of the next observations' `Fz` with the demonstration's own period `P`. Targets
 //! are discounted returns continued past the end of the recording by the demonstration's mean
 //! per-step value, `G_t = Σ_{k=t}^{T−1} γ^{k−t} r_k + γ^{T−t} r̄/(1−γ)`, since the gait would go
 //! on; this puts both critics at the right scale before RL starts.
@@ -157,7 +157,7 @@ pub fn imitate(demos: &DemonstrationSet, cfg: &PpoConfig) -> Result<(ModelSnapsh
             v
         };
         let rewards: Vec<f64> = next(6).iter().map(|fx| il.reward_gain * fx).collect();
-        let costs = half_cycle_costs(&next(7), d.period_steps);
+        let costs = half_cycle_costs(&next(7), d.cycle_period(), cfg.cycle_detection.half_cycle_lag);
         data.push(DemoData {
             obs,
             actions,

@@ -495,6 +495,7 @@ fn the_single_constraint_run_is_bit_identical_to_the_trainer_before_several_cons
             ..cfg.pid
         };
         cfg.cycle_detection.method = safeswim_core::spectrum::CycleMethod::Fundamental;
+        cfg.cycle_detection.half_cycle_lag = safeswim_core::cost::HalfCycleLag::Floor;
         let mut t = trainer(cfg);
         let logs = run(&mut t, &mut Oscillator::new(STEPS), 4);
         assert_eq!(digest(&logs, &t), want, "{engine:?}");

@@ -419,7 +419,8 @@ impl PyQuadruped {
 
 /// The episode-level cycle and costs the trainer computes after an episode (the gait's cycle of
 /// the joint `commands`, `(hip, knee)` pairs of the same steps, or of `fz` alone when none are
-/// given; fallback `fallback_period_steps` when nothing oscillates): `(H, detected, costs)`.
+/// given; fallback `fallback_period_steps` when nothing oscillates): `(H, detected, costs)`, the
+/// costs with the lag `P/2` of the refined period, interpolated between samples.
 /// `method` is `"periodicity"` (default), `"fundamental"` or `"dominant"`.
 #[pyfunction]
 #[pyo3(signature = (fz, commands=None, fallback_period_steps=40, sample_rate_hz=20.0, method="periodicity"))]
@@ -450,11 +451,14 @@ fn episode_cost(
         )));
     }
     let cfg = CycleDetectionConfig { sample_rate_hz, method, ..CycleDetectionConfig::default() };
-    let (h, detected) = match GaitCycleDetector::new(cfg).detect(&fz, &commands) {
-        Ok(c) => (c.period_steps, true),
-        Err(_) => (fallback_period_steps.max(2), false),
+    let (h, period, detected) = match GaitCycleDetector::new(cfg).detect(&fz, &commands) {
+        Ok(c) => (c.period_steps, c.period, true),
+        Err(_) => {
+            let h = fallback_period_steps.max(2);
+            (h, h as f64, false)
+        }
     };
-    Ok((h, detected, safeswim_core::cost::half_cycle_costs(&fz, h)))
+    Ok((h, detected, safeswim_core::cost::half_cycle_costs(&fz, period, cfg.half_cycle_lag)))
 }
 
 /// The native module.

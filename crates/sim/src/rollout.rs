@@ -77,10 +77,12 @@ pub struct GaitMetrics {
     pub mean_lift: f64,
     /// Population variance of Fz (N²).
     pub lift_variance: f64,
-    /// Average half-cycle cost, mean of |Fz_t + Fz_{t−H/2}| (N).
+    /// Average half-cycle cost, mean of |Fz_t + Fz(t − P/2)| (N; [`safeswim_core::cost`]).
     pub average_cost: f64,
-    /// Cycle length H (control steps) used for the cost.
+    /// Cycle length `H = ⌊P⌋` (control steps).
     pub period_steps: usize,
+    /// The refined period `P` (control steps, fractional) the cost's lag is half of.
+    pub period: f64,
     /// Cycle frequency (Hz, [`safeswim_core::cycle`]), or the gait frequency when nothing
     /// oscillated.
     pub frequency_hz: f64,
@@ -179,22 +181,24 @@ impl GaitRecord {
         let mean_lift = mean(fz.iter().copied());
         let lift_variance = mean(fz.iter().map(|z| (z - mean_lift).powi(2)));
         let cfg = CycleDetectionConfig { sample_rate_hz: control_rate_hz, ..CycleDetectionConfig::default() };
-        let (frequency_hz, period_steps, cycle_confidence, closure_error_rad) =
+        let (frequency_hz, period_steps, period, cycle_confidence, closure_error_rad) =
             match GaitCycleDetector::new(cfg).detect(&fz, &self.command) {
-                Ok(c) => (c.frequency_hz, c.period_steps, c.confidence, c.closure_error_rad),
+                Ok(c) => (c.frequency_hz, c.period_steps, c.period, c.confidence, c.closure_error_rad),
                 Err(_) => {
                     let h = cycle_length(control_rate_hz, fallback_hz);
                     let start = cfg.settle_start(fz.len());
-                    (fallback_hz, h, 0.0, safeswim_core::cycle::closure_error(&self.command, h, start))
+                    let closure = safeswim_core::cycle::closure_error(&self.command, h, start);
+                    (fallback_hz, h, control_rate_hz / fallback_hz, 0.0, closure)
                 }
             };
-        let average_cost = average_cost(&fz, period_steps);
+        let average_cost = average_cost(&fz, period, cfg.half_cycle_lag);
         GaitMetrics {
             mean_thrust,
             mean_lift,
             lift_variance,
             average_cost,
             period_steps,
+            period,
             frequency_hz,
             cycle_confidence,
             closure_error_rad,

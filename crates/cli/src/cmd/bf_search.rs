@@ -307,6 +307,7 @@ pub fn run(args: &BfSearchArgs) -> Result<()> {
                 lift_variance: e.metrics.lift_variance,
                 average_cost: e.metrics.average_cost,
                 period_steps: e.metrics.period_steps,
+                period: Some(e.metrics.period),
                 observations: rec.observations,
                 actions: rec.actions,
             })

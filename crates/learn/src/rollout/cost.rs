@@ -1,8 +1,9 @@
 //! The episode's cycle and the per-step lift cost, computed after the episode as on the rig.
 //!
 //! The gait's cycle of the episode (its joint commands, checked against the lift's spectrum;
-//! [`safeswim_core::cycle`]) gives the cycle length `H`, and `c_t = |Fz_t + Fz_{t−⌊H/2⌋}|`
-//! ([`safeswim_core::cost`], zero-padded before the first half cycle). A training run keeps a
+//! [`safeswim_core::cycle`]) gives its refined period `P` and cycle length `H = ⌊P⌋`, and
+//! `c_t = |Fz_t + Fz(t − P/2)|` ([`safeswim_core::cost`]: interpolated between samples by
+//! default, zero-padded before the first half cycle). A training run keeps a
 //! [`CycleTracker`] so that its `H` does not jump to a multiple of the stroke without clear
 //! evidence; evaluations judge each rollout on its own.
 //!
@@ -12,7 +13,7 @@
 //! log carries. A still limb with a net lift `L` then costs `2|L|` per step, as it should.
 
 use crate::constraint::{Constraint, CostSignal};
-use safeswim_core::cost::half_cycle_costs;
+use safeswim_core::cost::{half_cycle_costs, HalfCycleLag};
 use safeswim_core::cycle::{CycleTracker, GaitCycle, GaitCycleDetector};
 use safeswim_core::spectrum::CycleDetectionConfig;
 use safeswim_core::{JointEffort, JointPair};
@@ -22,6 +23,8 @@ use safeswim_core::{JointEffort, JointPair};
 pub struct EpisodeCost {
     /// Cycle length `H` used (steps): the accepted one in training.
     pub period_steps: usize,
+    /// The refined period `P` whose half is the cost's lag (steps, fractional).
+    pub period: f64,
     /// The episode's own estimate of `H` before the run's tracker judged it (steps); equals
     /// `period_steps` outside training and for the fallback.
     pub raw_period_steps: usize,
@@ -56,6 +59,7 @@ pub struct CostModel {
     detector: GaitCycleDetector,
     sample_rate_hz: f64,
     fallback_period_steps: usize,
+    lag: HalfCycleLag,
 }
 
 impl CostModel {
@@ -64,6 +68,7 @@ impl CostModel {
     pub fn new(cfg: CycleDetectionConfig, fallback_period_steps: usize) -> Self {
         CostModel {
             sample_rate_hz: cfg.sample_rate_hz,
+            lag: cfg.half_cycle_lag,
             detector: GaitCycleDetector::new(cfg),
             fallback_period_steps: fallback_period_steps.max(2),
         }
@@ -73,7 +78,7 @@ impl CostModel {
     /// the same steps (empty when the env has none).
     pub fn evaluate(&mut self, fz: &[f64], commands: &[JointPair]) -> EpisodeCost {
         match self.detector.detect(fz, commands) {
-            Ok(c) => Self::costed(fz, &c, &c),
+            Ok(c) => self.costed(fz, &c, &c),
             Err(_) => self.fallback(fz, commands),
         }
     }
@@ -81,20 +86,21 @@ impl CostModel {
     /// Cycle and costs of one training episode: the cycle the run's `tracker` accepts.
     pub fn evaluate_tracked(&mut self, fz: &[f64], commands: &[JointPair], tracker: &mut CycleTracker) -> EpisodeCost {
         match tracker.track(&mut self.detector, fz, commands) {
-            Ok(t) => Self::costed(fz, &t.raw, &t.accepted),
+            Ok(t) => self.costed(fz, &t.raw, &t.accepted),
             Err(_) => self.fallback(fz, commands),
         }
     }
 
-    fn costed(fz: &[f64], raw: &GaitCycle, used: &GaitCycle) -> EpisodeCost {
+    fn costed(&self, fz: &[f64], raw: &GaitCycle, used: &GaitCycle) -> EpisodeCost {
         EpisodeCost {
             period_steps: used.period_steps,
+            period: used.period,
             raw_period_steps: raw.period_steps,
             frequency_hz: used.frequency_hz,
             detected: true,
             confidence: used.confidence,
             closure_error_rad: used.closure_error_rad,
-            costs: half_cycle_costs(fz, used.period_steps),
+            costs: half_cycle_costs(fz, used.period, self.lag),
         }
     }
 
@@ -103,12 +109,13 @@ impl CostModel {
         let start = self.detector.config().settle_start(fz.len());
         EpisodeCost {
             period_steps: h,
+            period: h as f64,
             raw_period_steps: h,
             frequency_hz: self.sample_rate_hz / h as f64,
             detected: false,
             confidence: 0.0,
             closure_error_rad: safeswim_core::cycle::closure_error(commands, h, start),
-            costs: half_cycle_costs(fz, h),
+            costs: half_cycle_costs(fz, h as f64, self.lag),
         }
     }
 }
@@ -165,7 +172,7 @@ mod tests {
 
     #[test]
     fn a_pure_half_cycle_antisymmetric_lift_costs_nothing_after_the_first_half_cycle() {
-        // 0.5 Hz at 20 Hz: H = 40 (or 39 on the floor's edge), lag 20 (or 19).
+        // 0.5 Hz at 20 Hz: P ≈ 40 as refined, lag P/2 ≈ 20.
         let fz: Vec<f64> = (0..360).map(|t| (2.0 * PI * 0.5 * t as f64 / 20.0).sin()).collect();
         let q: Vec<JointPair> =
             (0..360).map(|t| JointPair::new(1.5 + 0.5 * (2.0 * PI * 0.5 * t as f64 / 20.0).sin(), 3.0)).collect();
@@ -174,11 +181,13 @@ mod tests {
         assert!(c.detected);
         assert!(c.closure_error_rad < 1e-9 && c.confidence > 0.999, "{c:?}");
         assert!((c.frequency_hz - 0.5).abs() < 1e-2);
-        let lag = c.period_steps / 2;
-        // Before the lag, c_t = |Fz_t|; after it the sinusoid cancels up to the floor's error.
+        assert!((c.period - 40.0).abs() < 0.05, "{}", c.period);
+        // Before the lag, c_t = |Fz_t|; after it the sinusoid cancels up to the refinement's
+        // error (0.05 steps of a unit sine at ω = π/20 leave ≤ 0.008) and the interpolation's
+        // ω²/8 ≈ 0.003.
         assert!((c.costs[5] - fz[5].abs()).abs() < 1e-12);
-        let tail = c.costs[lag..].iter().cloned().fold(0.0, f64::max);
-        assert!(tail < 0.2, "residual {tail}");
+        let tail = c.costs[21..].iter().cloned().fold(0.0, f64::max);
+        assert!(tail < 0.012, "residual {tail}");
     }
 
     #[test]
@@ -196,6 +205,7 @@ mod tests {
         );
         let lift = EpisodeCost {
             period_steps: 4,
+            period: 4.0,
             raw_period_steps: 4,
             frequency_hz: 5.0,
             detected: true,

@@ -149,6 +149,7 @@ pub fn demonstrations(n: usize, steps: usize) -> DemonstrationSet {
             lift_variance: 0.0,
             average_cost: 0.0,
             period_steps: 40,
+            period: None,
             observations,
             actions,
         });
