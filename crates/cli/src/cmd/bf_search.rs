@@ -24,7 +24,7 @@ use std::path::PathBuf;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum LiftMetric {
-    /// Average half-cycle cost |Fz_t + Fz_(t−H/2)|: the quantity the constraint bounds.
+    /// Average half-cycle cost |Fz_t + Fz(t − P/2)|: the quantity the constraint bounds.
     Cost,
     /// |mean Fz|.
     MeanLift,
