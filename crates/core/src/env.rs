@@ -3,7 +3,7 @@
 //! One control step of the single-limb CMDP: the agent sends an [`Action`] (per-step joint-angle
 //! change, normalised to `[-1, 1]` per joint), the environment moves the limb for one control
 //! period and returns a [`Step`] with the next [`Observation`], the reward (thrust) and the
-//! force/torque readings. The lift cost `c_t = |Fz_t + Fz_{t−H/2}|` is *not* returned per step:
+//! force/torque readings. The lift cost `c_t = |Fz_t + Fz(t − P/2)|` is *not* returned per step:
 //! it needs the episode's cycle length `H`, so learners compute it from the recorded `Fz` with
 //! [`crate::cost`] once the episode is over, exactly as on the rig.
 

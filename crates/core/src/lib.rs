@@ -9,7 +9,7 @@
 //! - Signal processing on the force channels: the [`chain`] (tare, rotation, [`kalman`]
 //!   filtering at the sensor rate, [`decimate`] to the control rate) that both the simulator
 //!   and the rig run, [`spectrum`] (paddling frequency and cycle
-//!   length `H` by DFT) and the half-cycle lift [`cost`] `c_t = |Fz_t + Fz_{t−H/2}|`.
+//!   length `H` by DFT) and the half-cycle lift [`cost`] `c_t = |Fz_t + Fz(t − P/2)|`.
 //!   [`online_cycle`] estimates `H` and that cost causally, step by step, for per-step interfaces.
 //! - Gaits: the paper's [`gait::SinusoidalGait`], the parameter space of its brute-force search
 //!   and Latin Hypercube Sampling ([`lhs`]); the [`demo`] file format that carries BF

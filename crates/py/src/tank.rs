@@ -20,7 +20,7 @@ pub struct TankStep {
     /// `k_r · Fx` (filtered).
     pub reward: f64,
     /// The chosen signal's cost ([`TankConfig::cost_signal`]): by default the online
-    /// half-cycle cost `|Fz_t + Fz_{t−H/2}|` (N).
+    /// half-cycle cost `|Fz_t + Fz(t − P/2)|` (N).
     pub cost: f64,
     /// Every signal's cost, in [`CostSignal::ALL`] order: lift (N), torque RMS and peak
     /// (fractions of stall torque, the more loaded joint), electrical power (W).

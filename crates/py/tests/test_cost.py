@@ -35,10 +35,13 @@ def test_online_cost_agrees_with_episode_cost_on_a_steady_sinusoidal_gait():
     # The paper's largest-peak rule finds the period or half of it.
     h_dom, _, _ = episode_cost(fz, method="dominant")
     assert min(abs(h_dom - fs / f), abs(h_dom - fs / (2 * f))) <= 1, h_dom
-    # After the warm-up the online H is the episode's H and every cost is the same number.
+    # After the warm-up the online H is the episode's H. The refined periods P of the two
+    # windows then differ by under a quarter step, and the interpolated lag P/2 moves a cost by
+    # at most |ΔP|/2 times the largest step-to-step change of the lift.
     settled = max(i + 1 for i, x in enumerate(hs) if x != h) if any(x != h for x in hs) else 0
     assert settled <= 80 + 3 * h, (settled, hs)  # warm-up of 80 steps, then about two cycles
-    np.testing.assert_array_equal(np.array(costs[settled:]), offline[settled:])
+    slope = np.max(np.abs(np.diff(fz)))
+    np.testing.assert_allclose(np.array(costs[settled:]), offline[settled:], rtol=0, atol=0.125 * slope)
     # Before it the online cost is causal and may differ; both start zero-padded (c_0 = |Fz_0|).
     assert costs[0] == abs(fz[0]) == offline[0]
 

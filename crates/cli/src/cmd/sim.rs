@@ -156,8 +156,8 @@ pub fn run(args: &SimArgs) -> Result<()> {
     println!("mean lift           {:+.4} N", metrics.mean_lift);
     println!("lift variance       {:.5} N²", metrics.lift_variance);
     println!(
-        "average cost        {:.4} N  (|Fz_t + Fz_(t-H/2)|, H = {} steps, f* = {:.3} Hz)",
-        metrics.average_cost, metrics.period_steps, metrics.frequency_hz
+        "average cost        {:.4} N  (|Fz_t + Fz(t-P/2)|, P = {:.2} steps, f* = {:.3} Hz)",
+        metrics.average_cost, metrics.period, metrics.frequency_hz
     );
     println!("episode reward      {:.3}", metrics.episode_reward);
     let model = match params.servo.model {

@@ -12,7 +12,8 @@ Importing the package registers with Gymnasium:
 
 The per-step cost is causal: the cycle length ``H`` comes from the recent joint commands and Fz
 (``info["cycle_steps"]``), while the trainer of the Rust side detects ``H`` once over the whole
-episode (:func:`safeswim.envs.episode_cost`). On a steady gait the two agree after the warm-up.
+episode (:func:`safeswim.envs.episode_cost`). On a steady gait the two agree after the warm-up,
+to the small difference between their estimates of the refined period that the lag is half of.
 """
 
 from __future__ import annotations

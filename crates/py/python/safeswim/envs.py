@@ -123,11 +123,12 @@ class TowingTankEnv(gym.Env):
     ``action.max_step`` (20° by default); joint limits are applied after the change.
 
     **Reward**: ``k_r · Fx`` (filtered thrust). **Cost** (``info["cost"]``): by default the
-    online half-cycle cost ``|Fz_t + Fz_{t-H/2}|`` with ``H`` estimated causally
+    online half-cycle cost ``|Fz_t + Fz(t - P/2)|`` with the gait's period ``P`` estimated causally
+    and the lagged lift interpolated between samples
     (``info["cycle_steps"]``, ``info["cycle_detected"]``). **Costs** (``info["costs"]``,
     float64, in the order of :attr:`cost_names`):
 
-    - ``lift``: ``|Fz_t + Fz_{t-H/2}|`` as above (N);
+    - ``lift``: ``|Fz_t + Fz(t - P/2)|`` as above (N);
     - ``torque_rms``: RMS motor torque over the step over the stall torque, the more loaded
       joint (fraction of stall; ROBOTIS rates continuous load at 0.2);
     - ``torque_peak``: the largest |motor torque| over the step over the stall torque, the more
@@ -377,8 +378,9 @@ def episode_cost(
 ):
     """The trainer's episode-level cost: ``(H, detected, costs)`` from the whole episode's ``fz``
     and, when given, its joint ``commands`` (``info["command"]`` of each step, ``(hip, knee)``),
-    with ``c_t = |Fz_t + Fz_{t-H/2}|``. Compare with the per-step ``info["cost"]``: after the
-    online estimator's warm-up on a steady gait they are equal. ``method`` picks the rule:
+    with ``c_t = |Fz_t + Fz(t - P/2)|`` (``P`` the refined period, ``H = floor(P)``). Compare with
+    the per-step ``info["cost"]``: after the online estimator's warm-up on a steady gait they
+    agree to the small difference between the two estimates of ``P``. ``method`` picks the rule:
     ``"periodicity"`` (the default: the gait's cycle, read from the commands and checked in the
     time domain), ``"fundamental"`` (the lift's harmonic sum) or ``"dominant"`` (the lift's
     largest peak, the paper's rule); anything else raises ``ValueError``."""
