@@ -32,8 +32,10 @@ pub struct PidPlantArgs {
     /// controller works at, so that the response is the plant's small-signal one.
     #[arg(long, value_delimiter = ',', default_values_t = vec![1.0, 1.5])]
     pub lambdas: Vec<f64>,
-    /// Training seeds; each is run at both levels.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0, 1, 2])]
+    /// Training seeds; each is run at both levels. Ten by default: two three-seed measurements
+    /// of nearly the same plant gave gains 3.5 times apart (docs/decisions.md, "PID gains sized
+    /// to the plant"), so three seeds do not pin the fit down.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0, 1, 2, 3, 4, 5, 6, 7, 8, 9])]
     pub seeds: Vec<u64>,
     /// Episodes per run.
     #[arg(long, default_value_t = 400, value_parser = clap::value_parser!(u64).range(16..=100_000))]
