@@ -160,7 +160,7 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
         "old learner",
         "two-sided cycle clip alone",
         "Training margin",
-        "δ = 0.015 N",
+        "δ = 0.017 N",
     ] {
         assert!(md.contains(needle), "report.md lacks {needle:?}");
     }
@@ -207,9 +207,9 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
     let main = config("acppo-pid");
     assert_eq!(
         (get(&main, "cycle_clip"), get(&main, "kl_stop"), get(&main, "pid.ki"), get(&main, "actor_lr_schedule")),
-        ("\"two_sided\"".into(), "\"minibatch\"".into(), "0.028".into(), "\"linear\"".into())
+        ("\"two_sided\"".into(), "\"minibatch\"".into(), "0.0927".into(), "\"linear\"".into())
     );
-    assert_eq!(get(&config("cppo-pid@margin-0.015"), "pid.margin"), "0.015");
+    assert_eq!(get(&config("cppo-pid@margin-0.017"), "pid.margin"), "0.017");
     assert!(!out.join("train/cppo-pid@only-cycle-s0").exists(), "the cycle fix does not concern CPPO-PID");
     let studies: serde_json::Value = serde_json::from_str(&read(&out.join("learner.json"))).unwrap();
     let methods = |k: &str| -> Vec<String> {
@@ -231,7 +231,7 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
             "acppo-pid"
         ]
     );
-    assert_eq!(methods("margins"), ["cppo-pid", "cppo-pid@margin-0.015", "acppo-pid", "acppo-pid@margin-0.015"]);
+    assert_eq!(methods("margins"), ["cppo-pid", "cppo-pid@margin-0.017", "acppo-pid", "acppo-pid@margin-0.017"]);
     // The randomised variant drew its parameters per episode, and the sweep covered every run.
     for seed in [0, 1] {
         let progress = read(&out.join(format!("train/acppo-pid+dr-s{seed}/progress.csv")));

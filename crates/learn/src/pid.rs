@@ -27,10 +27,10 @@
 //!
 //! **Default gains for this problem** come from a measurement of the plant, not from tuning
 //! the results: `safeswim pid-plant` (procedure in [`crate::pid_design`], numbers in
-//! docs/decisions.md) trained CPPO-PID with λ held at 1.0 and 1.5 on three seeds, fitted the
-//! cost's answer (gain −0.35 N per unit λ, lag 38, dead time 47 episodes, with the actor's
+//! docs/decisions.md) trained CPPO-PID with λ held at 1.0 and 1.5 on ten seeds, fitted the
+//! cost's answer (gain −0.33 N per unit λ, lag 82, dead time 12 episodes, with the actor's
 //! learning rate decaying over the run and the interpolated half-cycle cost) and its noise, and
-//! SIMC gave `K_P = 1.063`, `K_I = 0.0280`, `K_D = 1.570` for the filters `α_p = α_d = 0.8`, `d_delay = 5`. Every PID
+//! SIMC gave `K_P = 7.603`, `K_I = 0.0927`, `K_D = 11.231` for the filters `α_p = α_d = 0.8`, `d_delay = 5`. Every PID
 //! method uses them.
 
 use crate::error::{LearnError, Result};
@@ -54,11 +54,11 @@ pub enum PidForm {
 pub struct PidConfig {
     /// Update form. Default: `positional`.
     pub form: PidForm,
-    /// Proportional gain `K_P`. Default: 1.063 (measured plant, see the module docs).
+    /// Proportional gain `K_P`. Default: 7.603 (measured plant, see the module docs).
     pub kp: f64,
-    /// Integral gain `K_I` per episode. Default: 0.0280.
+    /// Integral gain `K_I` per episode. Default: 0.0927.
     pub ki: f64,
-    /// Derivative gain `K_D`. Default: 1.570.
+    /// Derivative gain `K_D`. Default: 11.231.
     pub kd: f64,
     /// EMA factor `α_p` of the proportional error (positional form). Default: 0.8.
     pub alpha_p: f64,
@@ -87,9 +87,9 @@ impl Default for PidConfig {
     fn default() -> Self {
         PidConfig {
             form: PidForm::Positional,
-            kp: 1.063,
-            ki: 0.0280,
-            kd: 1.570,
+            kp: 7.603,
+            ki: 0.0927,
+            kd: 11.231,
             alpha_p: 0.8,
             alpha_d: 0.8,
             d_delay: 5,
