@@ -33,6 +33,24 @@ fn chromium(browser: &str, profile: &Path) -> Command {
     c
 }
 
+/// Runs the browser on `args`. Headless Chromium now and then dies of a signal while starting
+/// (a SIGSEGV seen once in CI, before it had read the page); such a run says nothing about the
+/// report, so it is started again with a fresh profile, up to three times in all.
+fn run_browser(browser: &str, profile: &Path, args: &[&str]) -> std::process::Output {
+    let mut attempt = 0;
+    loop {
+        let o = chromium(browser, &profile.with_extension(attempt.to_string()))
+            .args(args)
+            .output()
+            .expect("the browser runs");
+        attempt += 1;
+        if o.status.code().is_some() || attempt == 3 {
+            return o;
+        }
+        eprintln!("the browser was killed ({}), starting it again", o.status);
+    }
+}
+
 #[test]
 fn the_quick_report_renders_in_a_real_browser() {
     let Ok(browser) = std::env::var("SAFESWIM_CHROMIUM") else {
@@ -47,10 +65,7 @@ fn the_quick_report_renders_in_a_real_browser() {
     let figures = std::fs::read_to_string(out.join("report.md")).unwrap().matches("![").count();
     assert!(figures >= 20, "the report should have its figures and animations: {figures}");
 
-    let dom = chromium(&browser, &dir.path().join("profile-dom"))
-        .args(["--window-size=1280,900", "--dump-dom", &page])
-        .output()
-        .expect("the browser runs");
+    let dom = run_browser(&browser, &dir.path().join("profile-dom"), &["--window-size=1280,900", "--dump-dom", &page]);
     let dom_text = String::from_utf8_lossy(&dom.stdout);
     let start = dom_text.find("<pre id=\"selfcheck\" hidden=\"\">").unwrap_or_else(|| {
         panic!("no self-check in the DOM (status {}): {}", dom.status, String::from_utf8_lossy(&dom.stderr))
@@ -65,10 +80,8 @@ fn the_quick_report_renders_in_a_real_browser() {
     assert!(check["scrollWidth"].as_u64().unwrap() <= 1280, "the page is wider than the window: {check}");
 
     let shot = dir.path().join("report.png");
-    let o = chromium(&browser, &dir.path().join("profile-shot"))
-        .args(["--window-size=1280,2400", &format!("--screenshot={}", shot.display()), &page])
-        .output()
-        .expect("the browser runs");
+    let shot_arg = format!("--screenshot={}", shot.display());
+    let o = run_browser(&browser, &dir.path().join("profile-shot"), &["--window-size=1280,2400", &shot_arg, &page]);
     assert!(shot.exists(), "no screenshot: {}", String::from_utf8_lossy(&o.stderr));
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
     let mut reader = decoder.read_info().unwrap();
