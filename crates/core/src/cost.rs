@@ -147,6 +147,13 @@ impl Lag {
             newer
         }
     }
+
+    /// The cost `|fz + Fz(t − lag)|` of a step whose lift is `fz`, with `back(k)` the lift `k`
+    /// steps before it (0 before the episode): one reading for the episode-level and the online
+    /// cost.
+    pub fn cost(&self, fz: f64, back: impl Fn(usize) -> f64) -> f64 {
+        (fz + self.read(back(self.whole), back(self.whole + 1))).abs()
+    }
 }
 
 /// The cost of every step of `fz` (N) for a cycle of `period` steps read by `rule`; same length
@@ -175,8 +182,7 @@ pub fn average_cost(fz: &[f64], period: f64, rule: HalfCycleLag) -> f64 {
 
 fn costs(fz: &[f64], lag: Lag) -> impl Iterator<Item = f64> + '_ {
     // Before the episode the previous half cycle is zero.
-    let back = move |t: usize, steps: usize| if t >= steps { fz[t - steps] } else { 0.0 };
-    fz.iter().enumerate().map(move |(t, &f)| (f + lag.read(back(t, lag.whole), back(t, lag.whole + 1))).abs())
+    fz.iter().enumerate().map(move |(t, &f)| lag.cost(f, |k| if t >= k { fz[t - k] } else { 0.0 }))
 }
 
 #[cfg(test)]

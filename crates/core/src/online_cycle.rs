@@ -212,7 +212,7 @@ impl OnlineCycleCost {
             self.update();
         }
         let lag = crate::cost::Lag::new(self.cfg.detection.half_cycle_lag.of(self.period));
-        (fz + lag.read(self.lagged(lag.whole), self.lagged(lag.whole + 1))).abs()
+        lag.cost(fz, |back| self.lagged(back))
     }
 
     fn update(&mut self) {
