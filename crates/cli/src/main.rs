@@ -3,15 +3,7 @@
 //! The binary is a thin layer: it parses the command line, resolves files into run plans, and
 //! calls the library crates (`safeswim-core`, `safeswim-sim`, `safeswim-learn`, `safeswim-rig`). See `safeswim --help`.
 
-mod cmd;
-mod inputs;
-mod output;
-mod plot;
-mod progress;
-mod report;
-mod rig_env;
-mod run_dir;
-mod tensorboard;
+use safeswim_lab::cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

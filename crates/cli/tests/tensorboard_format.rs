@@ -1,4 +1,4 @@
-//! Format tests for `src/tensorboard.rs`, checked by the independent decoder of
+//! Format tests for `safeswim_lab::tensorboard`, checked by the independent decoder of
 //! `common/events.rs` (bitwise CRC-32C, protobuf wire parser, TFRecord reader), so a mistake in
 //! the module is not repeated by its own reader.
 //!
@@ -6,15 +6,13 @@
 //! plus `expected.json`) there for `tests/tensorboard_check.py`, TensorBoard's own reader.
 
 mod common;
-#[path = "../src/tensorboard.rs"]
-mod tensorboard;
 
 use common::events::*;
 use std::collections::BTreeMap;
 use std::fs;
 use std::io::Write;
 use std::path::Path;
-use tensorboard::{crc32c, list_event_files, masked_crc32c, wall_time_now, EventWriter};
+use safeswim_lab::tensorboard::{crc32c, list_event_files, masked_crc32c, wall_time_now, EventWriter};
 
 fn assert_file_version_event(event: &Event) {
     assert_eq!(event.file_version.as_deref(), Some("brain.Event:2"));

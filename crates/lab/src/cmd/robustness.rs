@@ -35,7 +35,7 @@ pub struct RobustnessArgs {
     /// Run directories written by `safeswim train` (runs of the same preset are pooled).
     #[arg(required = true, num_args = 1..)]
     pub runs: Vec<PathBuf>,
-    /// Sweep spec (TOML; see `crates/cli/robustness/default.toml`); the embedded default when
+    /// Sweep spec (TOML; see `crates/lab/robustness/default.toml`); the embedded default when
     /// omitted.
     #[arg(long)]
     pub spec: Option<PathBuf>,

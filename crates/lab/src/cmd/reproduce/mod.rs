@@ -56,7 +56,7 @@ pub struct ReproduceArgs {
     /// `quick` (every stage, a few minutes).
     #[arg(long, default_value = "paper")]
     pub profile: String,
-    /// A custom profile (TOML of the same shape as `crates/cli/profiles/paper.toml`); overrides
+    /// A custom profile (TOML of the same shape as `crates/lab/profiles/paper.toml`); overrides
     /// `--profile`.
     #[arg(long)]
     pub profile_file: Option<PathBuf>,

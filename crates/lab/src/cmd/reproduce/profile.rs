@@ -2,7 +2,7 @@
 //!
 //! Three are embedded: `paper` (the paper's protocol, 3 seeds), `rigorous` (the same with 10
 //! seeds of every method) and `quick` (a few-minute smoke run of every stage, used in CI). A custom profile is a TOML file of the same shape
-//! (`--profile-file FILE`); see `crates/cli/profiles/*.toml` for the documented originals.
+//! (`--profile-file FILE`); see `crates/lab/profiles/*.toml` for the documented originals.
 
 use anyhow::{bail, Context, Result};
 use safeswim_learn::preset::Preset;
