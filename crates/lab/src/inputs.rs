@@ -1,6 +1,6 @@
 //! Resolving what the user typed into the objects a run needs: parameter files and gaits.
 
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use safeswim_core::gait::SinusoidalGait;
 use safeswim_sim::TowingTankParams;
 use std::path::Path;
@@ -9,7 +9,7 @@ use std::path::Path;
 pub fn load_params(path: Option<&Path>) -> Result<TowingTankParams> {
     match path {
         None => Ok(TowingTankParams::default()),
-        Some(p) => TowingTankParams::load(p).map_err(anyhow::Error::from),
+        Some(p) => TowingTankParams::load(p).map_err(crate::error::LabError::from),
     }
 }
 

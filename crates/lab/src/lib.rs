@@ -7,6 +7,7 @@
 //! robustness sweeps, experiment sweeps on Slurm and Ray, and calibration reports.
 
 pub mod cmd;
+pub mod error;
 pub mod inputs;
 pub mod output;
 pub mod plot;

@@ -1,6 +1,6 @@
 //! Writing run outputs: output directories, CSV tables and JSON documents, all atomically.
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use safeswim_core::io::write_atomic;
 use serde::Serialize;
 use std::path::Path;

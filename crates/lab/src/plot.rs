@@ -1,6 +1,6 @@
 //! SVG line plots for run outputs (plotters, SVG backend: no system fonts needed).
 
-use anyhow::{anyhow, Context, Result};
+use crate::error::{Context, LabError, Result};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use safeswim_core::io::write_atomic;
@@ -67,11 +67,11 @@ fn render<P>(
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (1000, panel_height * panels.len() as u32)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        root.fill(&WHITE).map_err(drawing)?;
         for (area, panel) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {
             draw(area, panel)?;
         }
-        root.present().map_err(|e| anyhow!("{e}"))?;
+        root.present().map_err(drawing)?;
     }
     write_atomic(path, svg.as_bytes()).with_context(|| format!("writing plot {}", path.display()))
 }
@@ -84,7 +84,7 @@ fn panel_chart<'a, 'b: 'a>(area: &'a Area<'b>, title: &str, x: Range<f64>, y: Ra
         .x_label_area_size(35)
         .y_label_area_size(60)
         .build_cartesian_2d(x, y)
-        .map_err(|e| anyhow!("{e}"))
+        .map_err(drawing)
 }
 
 /// The legend box, upper right.
@@ -95,7 +95,7 @@ fn draw_legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>) -> Result<()> {
         .border_style(BLACK)
         .position(SeriesLabelPosition::UpperRight)
         .draw()
-        .map_err(|e| anyhow!("{e}"))
+        .map_err(drawing)
 }
 
 /// Renders stacked panels sharing the x axis into an SVG file, written atomically.
@@ -106,12 +106,12 @@ pub fn write_panels(path: &Path, x_label: &str, panels: &[Panel]) -> Result<()> 
         };
         let (y0, y1) = padded(y0, y1);
         let mut chart = panel_chart(area, &panel.title, x0..x1.max(x0 + 1e-9), y0..y1)?;
-        chart.configure_mesh().x_desc(x_label).y_desc(panel.y_label.as_str()).draw().map_err(|e| anyhow!("{e}"))?;
+        chart.configure_mesh().x_desc(x_label).y_desc(panel.y_label.as_str()).draw().map_err(drawing)?;
         for s in &panel.series {
             let color = s.color;
             chart
                 .draw_series(LineSeries::new(s.points.iter().copied(), color.stroke_width(2)))
-                .map_err(|e| anyhow!("{e}"))?
+                .map_err(drawing)?
                 .label(s.label.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
         }
@@ -158,19 +158,19 @@ pub fn write_band_panels(path: &Path, x_label: &str, panels: &[BandPanel]) -> Re
         }
         let (y0, y1) = padded(y0, y1);
         let mut chart = panel_chart(area, &panel.title, x0..x1.max(x0 + 1e-9), y0..y1)?;
-        chart.configure_mesh().x_desc(x_label).y_desc(panel.y_label.as_str()).draw().map_err(|e| anyhow!("{e}"))?;
+        chart.configure_mesh().x_desc(x_label).y_desc(panel.y_label.as_str()).draw().map_err(drawing)?;
         for s in &panel.series {
             let mut outline: Vec<(f64, f64)> = s.points.iter().map(|&(x, _, _, hi)| (x, hi)).collect();
             outline.extend(s.points.iter().rev().map(|&(x, _, lo, _)| (x, lo)));
             chart
                 .draw_series(std::iter::once(Polygon::new(outline, s.color.mix(0.18).filled())))
-                .map_err(|e| anyhow!("{e}"))?;
+                .map_err(drawing)?;
         }
         for s in &panel.series {
             let color = s.color;
             chart
                 .draw_series(LineSeries::new(s.points.iter().map(|&(x, y, _, _)| (x, y)), color.stroke_width(2)))
-                .map_err(|e| anyhow!("{e}"))?
+                .map_err(drawing)?
                 .label(s.label.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
         }
@@ -179,7 +179,7 @@ pub fn write_band_panels(path: &Path, x_label: &str, panels: &[BandPanel]) -> Re
             let dashes = dashed(x0, x1, *r, 60);
             chart
                 .draw_series(dashes.into_iter().map(|seg| PathElement::new(seg, grey.stroke_width(2))))
-                .map_err(|e| anyhow!("{e}"))?
+                .map_err(drawing)?
                 .label(label.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(2)));
         }
@@ -208,12 +208,12 @@ pub fn write_scatter(
         }
         let ((x0, x1), (y0, y1)) = (padded(x0, x1), padded(y0, y1));
         let mut chart = panel_chart(area, title, x0..x1, y0..y1)?;
-        chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(|e| anyhow!("{e}"))?;
+        chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(drawing)?;
         for s in series {
             let color = s.color;
             chart
                 .draw_series(s.points.iter().map(|&p| Circle::new(p, 5, color.filled())))
-                .map_err(|e| anyhow!("{e}"))?
+                .map_err(drawing)?
                 .label(s.label.as_str())
                 .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
         }
@@ -226,7 +226,7 @@ pub fn write_scatter(
                 .collect();
             chart
                 .draw_series(dashes.into_iter().map(|seg| PathElement::new(seg, grey.stroke_width(2))))
-                .map_err(|e| anyhow!("{e}"))?
+                .map_err(drawing)?
                 .label(label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(2)));
         }
@@ -290,7 +290,7 @@ pub fn write_bar_panels(path: &Path, panels: &[BarPanel]) -> Result<()> {
             .x_label_formatter(&label_of)
             .y_desc(panel.y_label.as_str())
             .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+            .map_err(drawing)?;
         let k = panel.series.len().max(1) as f64;
         let width = 0.8 / k;
         for (j, s) in panel.series.iter().enumerate() {
@@ -305,7 +305,7 @@ pub fn write_bar_panels(path: &Path, panels: &[BarPanel]) -> Result<()> {
                 .draw_series(bars.iter().map(|&(c, v, _)| {
                     Rectangle::new([(c - 0.45 * width, 0.0), (c + 0.45 * width, v)], color.mix(0.85).filled())
                 }))
-                .map_err(|e| anyhow!("{e}"))?
+                .map_err(drawing)?
                 .label(s.label.as_str())
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], color.filled()));
             chart
@@ -314,9 +314,14 @@ pub fn write_bar_panels(path: &Path, panels: &[BarPanel]) -> Result<()> {
                         .filter(|b| b.2 > 0.0)
                         .map(|&(c, v, e)| PathElement::new(vec![(c, v - e), (c, v + e)], BLACK.stroke_width(1))),
                 )
-                .map_err(|e| anyhow!("{e}"))?;
+                .map_err(drawing)?;
         }
         draw_legend(&mut chart)?;
         Ok(())
     })
+}
+
+/// A failure of the SVG backend: the file could not be drawn or written.
+fn drawing(e: impl std::fmt::Display) -> LabError {
+    LabError::Io(std::io::Error::other(format!("drawing the plot: {e}")))
 }

@@ -4,7 +4,7 @@
 //! any instant; on resume the rows of episodes the checkpoint does not cover are dropped, so
 //! the file of a resumed run equals that of an uninterrupted one.
 
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use safeswim_core::io::write_atomic;
 use std::path::{Path, PathBuf};
 

@@ -4,7 +4,7 @@
 //! figures (SVG files next to it), `report.html` inlines the same SVGs so the page can be
 //! mailed or archived as one file.
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use safeswim_core::io::write_atomic;
 use std::fmt::Write as _;
 use std::path::Path;

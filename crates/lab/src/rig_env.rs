@@ -1,6 +1,6 @@
 //! The environment a command runs on: the simulator, or the rig of a `--rig FILE`.
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use safeswim_core::{Action, Env, EnvError, EnvSpec, JointPair, Observation, Step};
 use safeswim_rig::{RigConfig, RigEnv};
 use safeswim_sim::TowingTank;

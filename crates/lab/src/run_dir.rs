@@ -16,7 +16,7 @@
 //!   rig_report.json     loop timing and fault counters of the rig
 //! ```
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use safeswim_core::JointPair;
 use safeswim_learn::config::PpoConfig;
 use safeswim_sim::TowingTankParams;

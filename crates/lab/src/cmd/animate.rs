@@ -8,7 +8,7 @@
 use crate::cmd::record_gait::record_run;
 use crate::cmd::swim::{load_quad_params, resolve_primitive};
 use crate::inputs::load_params;
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use clap::Args;
 use safeswim_core::io::write_atomic;
 use safeswim_core::primitive::{limb_setpoints, Coordination, GaitPrimitive};

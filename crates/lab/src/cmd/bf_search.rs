@@ -7,7 +7,7 @@
 
 use crate::inputs::load_params;
 use crate::output::{ensure_dir, num, write_csv, write_json};
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -225,7 +225,7 @@ fn evaluate_on_rig(
                     results.iter().enumerate().map(|(i, e)| ranked_row(i + 1, e)),
                 )?;
                 crate::output::write_json(&args.out.join("rig_report.json"), &env.report())?;
-                return Err(anyhow::Error::from(e).context(format!("gait {index} on the rig")));
+                return Err(crate::error::LabError::from(e).context(format!("gait {index} on the rig")));
             }
         };
         let metrics = rec.metrics(rate, gait.freq_hz);

@@ -4,7 +4,7 @@ use crate::inputs::load_params;
 use crate::output::{ensure_dir, write_json};
 use crate::plot::{write_panels, Panel, Series, PALETTE};
 use crate::report::{Block, Document};
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use safeswim_core::io::write_atomic;

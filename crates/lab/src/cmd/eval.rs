@@ -5,7 +5,7 @@ use crate::cmd::learning::make_any_env;
 use crate::output::write_json;
 use crate::rig_env::load_rig;
 use crate::run_dir::{RunDir, RunInfo};
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use clap::Args;
 use safeswim_learn::config::PpoConfig;
 use safeswim_learn::constraint::CostSignal;
@@ -38,7 +38,7 @@ pub fn evaluate_run(
     rig: Option<&Path>,
 ) -> Result<(RunInfo, PpoConfig, EvalReport)> {
     if rollouts == 0 {
-        anyhow::bail!("--rollouts must be at least 1");
+        crate::error::bail!("--rollouts must be at least 1");
     }
     let dir = RunDir::at(run_dir);
     let info = dir.read_info()?;

@@ -2,7 +2,7 @@
 
 use crate::cmd::learning::{load_config, load_demos};
 use crate::output::{ensure_dir, write_json};
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use clap::Args;
 use safeswim_learn::imitation::imitate;
 use std::path::PathBuf;

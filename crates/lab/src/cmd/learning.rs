@@ -1,6 +1,6 @@
 //! What `imitate`, `train` and `eval` share: configs, demonstrations and the environment.
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use safeswim_core::demo::DemonstrationSet;
 use safeswim_core::overrides;
 use safeswim_core::JointPair;
@@ -31,7 +31,7 @@ pub fn apply_sets<T: serde::Serialize + serde::de::DeserializeOwned>(value: &T, 
 /// Loads the demonstration set, with a hint when it is missing.
 pub fn load_demos(path: &Path) -> Result<DemonstrationSet> {
     if !path.exists() {
-        anyhow::bail!(
+        crate::error::bail!(
             "demonstrations {} not found: run `safeswim bf-search` first (or pass --demos FILE)",
             path.display()
         );
@@ -72,7 +72,7 @@ pub fn randomize(env: &mut crate::rig_env::AnyEnv, r: &safeswim_core::randomize:
     match env {
         _ if r.is_empty() => Ok(()),
         AnyEnv::Sim(t) => t.set_randomization(r.clone()).context("the config's [randomize] table"),
-        AnyEnv::Rig(_) => anyhow::bail!("[randomize] draws simulator parameters; a run on the rig cannot use it"),
+        AnyEnv::Rig(_) => crate::error::bail!("[randomize] draws simulator parameters; a run on the rig cannot use it"),
     }
 }
 

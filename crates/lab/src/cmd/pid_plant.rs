@@ -11,7 +11,7 @@
 use crate::cmd::sweep::manifest::{Base, Group, ManifestFile, Sweep, SWEEP_DIR};
 use crate::output::{ensure_dir, write_json};
 use crate::run_dir::RunDir;
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use clap::Args;
 use safeswim_learn::pid::PidConfig;
 use safeswim_learn::pid_design::{design, fit_fopdt, pooled_sd, white_noise_sd, Design};
@@ -77,7 +77,7 @@ fn run_dir_name(lambda: f64, seed: impl std::fmt::Display) -> String {
 
 /// Runs the command.
 pub fn run(args: &PidPlantArgs) -> Result<()> {
-    let preset: Preset = args.algo.parse().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let preset: Preset = args.algo.parse().map_err(|e| crate::error::invalid!("{e}"))?;
     let &[lo, hi] = args.lambdas.as_slice() else {
         bail!("--lambdas takes exactly two values, λ_lo,λ_hi (got {})", args.lambdas.len());
     };

@@ -8,7 +8,7 @@
 use crate::cmd::learning::make_env;
 use crate::inputs::{load_params, resolve_gait};
 use crate::run_dir::RunDir;
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use clap::Args;
 use safeswim_core::gait::SinusoidalGait;
 use safeswim_core::primitive::{extract_cycle, GaitPrimitive};

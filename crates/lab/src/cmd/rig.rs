@@ -2,7 +2,7 @@
 
 use crate::inputs::load_params;
 use crate::rig_env::{load_rig, open_rig};
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use safeswim_core::{Action, Env};
 use safeswim_rig::emulator::{Emulator, Faults};

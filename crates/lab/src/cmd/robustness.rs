@@ -11,7 +11,7 @@ use crate::output::{ensure_dir, write_json};
 use crate::plot::{write_panels, Panel, Series, PALETTE};
 use crate::report::{Block, Document};
 use crate::run_dir::{RunDir, RunInfo};
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -134,7 +134,7 @@ impl Spec {
         }
         let mut axes = Vec::new();
         for a in spec.axes.drain(..) {
-            let bad = |reason: String| anyhow::anyhow!("robustness spec {origin}, axis {:?}: {reason}", a.name);
+            let bad = |reason: String| crate::error::invalid!("robustness spec {origin}, axis {:?}: {reason}", a.name);
             if a.kind == Kind::Calibration {
                 let path = dir.join(a.report.as_ref().ok_or_else(|| bad("needs `report`, a fit_report.json".into()))?);
                 let text =

@@ -3,7 +3,7 @@
 use crate::inputs::{load_params, resolve_gait};
 use crate::output::{ensure_dir, num, write_csv, write_json};
 use crate::plot::{write_panels, Panel, Series, PALETTE};
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use clap::Args;
 use safeswim_core::WRENCH_CHANNELS;
 use safeswim_sim::{run_gait, GaitRecord};

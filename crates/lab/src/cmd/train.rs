@@ -14,7 +14,7 @@ use crate::progress::ProgressLog;
 use crate::rig_env::{load_rig, AnyEnv};
 use crate::run_dir::{RunDir, RunInfo};
 use crate::tensorboard::{list_event_files, wall_time_now, EventWriter};
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use safeswim_core::io::write_atomic;
@@ -128,7 +128,7 @@ impl Session {
                 Err(e) => {
                     // A safe stop on the rig: keep its counters; the last checkpoint is untouched.
                     self.env.write_report(&self.dir.rig_report())?;
-                    return Err(anyhow::Error::from(e).context(format!("episode {}", self.trainer.episode())));
+                    return Err(crate::error::LabError::from(e).context(format!("episode {}", self.trainer.episode())));
                 }
             };
             let cols = log.columns();
@@ -159,7 +159,7 @@ pub fn header(cfg: &PpoConfig) -> Vec<String> {
 /// The preset and the learner configuration a new run of `args` trains with: the config file
 /// (or the defaults), the seed and episode count, the preset, then the `--set` overrides.
 pub fn resolve_config(args: &TrainArgs) -> Result<(Preset, PpoConfig)> {
-    let preset: Preset = args.algo.parse().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let preset: Preset = args.algo.parse().map_err(|e| crate::error::invalid!("{e}"))?;
     let mut base = load_config(args.config.as_deref(), &[])?;
     base.seed = args.seed;
     if let Some(n) = args.episodes {

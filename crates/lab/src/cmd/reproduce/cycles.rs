@@ -13,7 +13,7 @@
 use super::profile::Profile;
 use super::Layout;
 use crate::run_dir::RunDir;
-use anyhow::Result;
+use crate::error::Result;
 use safeswim_core::cycle::integer_ratio;
 use safeswim_learn::eval::EvalReport;
 use serde::Serialize;

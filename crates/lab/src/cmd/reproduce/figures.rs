@@ -8,7 +8,7 @@ use crate::plot::{
     Panel, Series, PALETTE,
 };
 use crate::run_dir::RunDir;
-use anyhow::Result;
+use crate::error::Result;
 use safeswim_core::stats::{self, Aggregate, BootstrapConfig};
 use safeswim_learn::preset::Preset;
 
@@ -38,7 +38,7 @@ type BandPoints = Vec<(f64, f64, f64, f64)>;
 /// log is read once. Training columns are smoothed by a moving average first; `Eval/…` columns
 /// keep only the rows with an evaluation (the others are NaN) and are not smoothed.
 fn curves(r: &Results, l: &Layout, method: &str, columns: &[&str]) -> Result<Vec<BandPoints>> {
-    let preset: Preset = method.parse().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let preset: Preset = method.parse().map_err(|e| crate::error::invalid!("{e}"))?;
     let mut logs = Vec::new();
     for &seed in &r.profile.train.seeds {
         let dir = RunDir::at(&l.run(preset, seed));

@@ -10,7 +10,7 @@
 use super::summary::MethodEval;
 use crate::progress::ProgressLog;
 use crate::run_dir::RunDir;
-use anyhow::{bail, Result};
+use crate::error::{bail, Result};
 use safeswim_learn::eval::{EvalReport, EvalRollout};
 use std::path::Path;
 

@@ -7,7 +7,7 @@ use super::late::logged_evaluations;
 use super::profile::Profile;
 use super::settle::{self, Settling};
 use crate::run_dir::RunDir;
-use anyhow::Result;
+use crate::error::Result;
 use safeswim_learn::eval::{mean_std, EvalReport};
 use safeswim_learn::ppo::update::KL_LARGE;
 use safeswim_learn::preset::Preset;
@@ -33,7 +33,7 @@ pub fn fix_variants(p: &Profile) -> Result<Vec<Variant>> {
     let Some(f) = &p.fixes else { return Ok(Vec::new()) };
     let mut out = Vec::new();
     for name in &f.presets {
-        let preset: Preset = name.parse().map_err(|e| anyhow::anyhow!("{e}"))?;
+        let preset: Preset = name.parse().map_err(|e| crate::error::invalid!("{e}"))?;
         let applies = |x: &&super::profile::Fix| x.presets.as_ref().is_none_or(|ps| ps.iter().any(|q| q == name));
         let fixes: Vec<&super::profile::Fix> = f.fix.iter().filter(applies).collect();
         let undo = |skip: Option<&str>| -> Vec<String> {
@@ -64,7 +64,7 @@ pub fn margin_variants(p: &Profile) -> Result<Vec<Variant>> {
     let Some(m) = &p.margin else { return Ok(Vec::new()) };
     let mut out = Vec::new();
     for name in &m.presets {
-        let preset: Preset = name.parse().map_err(|e| anyhow::anyhow!("{e}"))?;
+        let preset: Preset = name.parse().map_err(|e| crate::error::invalid!("{e}"))?;
         for &delta in &m.margins {
             out.push(Variant {
                 method: format!("{}@margin-{delta}", preset.name()),

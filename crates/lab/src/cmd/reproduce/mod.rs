@@ -33,7 +33,7 @@ use crate::cmd::sweep::manifest::Sweep;
 use crate::cmd::swim::{swim_trials, write_outputs, SwimReport};
 use crate::output::{ensure_dir, write_json};
 use crate::run_dir::RunDir;
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use clap::Args;
 use profile::Profile;
 use safeswim_core::gait::{SinusoidalGait, GAIT_PARAMETERS};
@@ -427,7 +427,7 @@ fn stage_gaits(p: &Profile, l: &Layout, methods: &[MethodEval], limb: &TowingTan
                     g
                 }
                 Err(_) => {
-                    match record_run(&l.run(m.method.parse().map_err(|e| anyhow::anyhow!("{e}"))?, seed), p.eval.seed) {
+                    match record_run(&l.run(m.method.parse().map_err(|e| crate::error::invalid!("{e}"))?, seed), p.eval.seed) {
                         Ok(g) => {
                             g.save(&path)?;
                             g

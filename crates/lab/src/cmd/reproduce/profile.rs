@@ -4,7 +4,7 @@
 //! seeds of every method) and `quick` (a few-minute smoke run of every stage, used in CI). A custom profile is a TOML file of the same shape
 //! (`--profile-file FILE`); see `crates/lab/profiles/*.toml` for the documented originals.
 
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use safeswim_learn::preset::Preset;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -188,7 +188,7 @@ impl Profile {
 
     /// The presets, parsed.
     pub fn presets(&self) -> Result<Vec<Preset>> {
-        self.train.presets.iter().map(|s| s.parse::<Preset>().map_err(|e| anyhow::anyhow!("{e}"))).collect()
+        self.train.presets.iter().map(|s| s.parse::<Preset>().map_err(|e| crate::error::invalid!("{e}"))).collect()
     }
 
     /// Checks every size.
@@ -231,7 +231,7 @@ impl Profile {
         }
         let known = |stage: &str, names: &[String]| -> Result<()> {
             for n in names {
-                let pr: Preset = n.parse().map_err(|e| anyhow::anyhow!("profile [{stage}]: {e}"))?;
+                let pr: Preset = n.parse().map_err(|e| crate::error::invalid!("profile [{stage}]: {e}"))?;
                 if !t.presets.iter().any(|q| q == pr.name()) {
                     bail!("profile [{stage}]: {n} is not one of [train] presets");
                 }

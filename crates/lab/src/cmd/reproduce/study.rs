@@ -7,7 +7,7 @@
 use super::summary::{interval, seed_summary};
 use crate::report::Block;
 use crate::run_dir::RunDir;
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use safeswim_learn::constraint::{ConstraintConfig, LIFT};
 use safeswim_learn::eval::EvalReport;
 

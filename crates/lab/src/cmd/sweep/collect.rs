@@ -7,7 +7,7 @@ use super::state;
 use crate::cmd::eval::cached_evaluation;
 use crate::cmd::reproduce::summary::seed_summary;
 use crate::output::{num, write_csv, write_json};
-use anyhow::Result;
+use crate::error::Result;
 use rayon::prelude::*;
 use safeswim_core::io::write_atomic;
 use serde::Serialize;

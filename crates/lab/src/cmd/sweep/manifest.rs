@@ -37,7 +37,7 @@
 
 use crate::cmd::train::{resolve_config, TrainArgs};
 use crate::inputs::load_params;
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use safeswim_learn::preset::Preset;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -454,7 +454,7 @@ impl Draft {
             il: il.to_path_buf(),
             axes: self.shown,
         };
-        v.preset.parse::<Preset>().map_err(|e| anyhow::anyhow!("preset: {e}"))?;
+        v.preset.parse::<Preset>().map_err(|e| crate::error::invalid!("preset: {e}"))?;
         let mut args = v.train_args(1);
         args.episodes = self.episodes;
         let (preset, cfg) = resolve_config(&args)?;

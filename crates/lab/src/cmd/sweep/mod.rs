@@ -18,7 +18,7 @@ pub mod slurm;
 pub mod state;
 pub mod task;
 
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use manifest::Sweep;
 use state::{Status, STALE_AFTER};

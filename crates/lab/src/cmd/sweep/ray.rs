@@ -13,7 +13,7 @@
 
 use super::manifest::Sweep;
 use super::task::{episode_bar, episodes_done};
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Duration;

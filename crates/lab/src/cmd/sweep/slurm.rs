@@ -10,7 +10,7 @@
 
 use super::manifest::{SlurmSettings, Sweep};
 use super::task::{episode_bar, episodes_done};
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use safeswim_core::io::write_atomic;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};

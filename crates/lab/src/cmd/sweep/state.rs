@@ -8,7 +8,7 @@
 //! `stale_after`) belongs to a killed task: the variant is *interrupted* and the next run
 //! resumes it from its checkpoint.
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use safeswim_core::io::write_atomic;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -177,7 +177,7 @@ impl Claim {
         let now = unix_now();
         if let Some(l) = read_lease(dir) {
             if l.state == LeaseState::Running && alive(&l, now, stale_after) {
-                anyhow::bail!("{} is already being trained by {} (pid {} on {})", dir.display(), l.via, l.pid, l.host);
+                crate::error::bail!("{} is already being trained by {} (pid {} on {})", dir.display(), l.via, l.pid, l.host);
             }
         }
         let token = (std::process::id() as u64) << 32 | NEXT_TOKEN.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -196,14 +196,14 @@ impl Claim {
         std::thread::sleep(Duration::from_millis(50));
         match read_lease(dir) {
             Some(l) if l.token == token && l.host == claim.lease.host => Ok(claim),
-            Some(l) => anyhow::bail!(
+            Some(l) => crate::error::bail!(
                 "{} was taken at the same moment by {} (pid {} on {})",
                 dir.display(),
                 l.via,
                 l.pid,
                 l.host
             ),
-            None => anyhow::bail!("the lease {} vanished while it was taken", claim.path.display()),
+            None => crate::error::bail!("the lease {} vanished while it was taken", claim.path.display()),
         }
     }
 

@@ -3,7 +3,7 @@
 use super::manifest::{Sweep, Variant};
 use super::state::{self, Claim, Status, STALE_AFTER};
 use crate::cmd::train::Session;
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::io::Write;

@@ -19,7 +19,7 @@ use crate::cmd::record_gait::record_sinusoid;
 use crate::inputs::{load_params, resolve_gait};
 use crate::output::{ensure_dir, num, write_csv, write_json};
 use crate::plot::{write_panels, Panel, Series, PALETTE};
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use clap::Args;
 use safeswim_core::primitive::{limb_setpoints, Coordination, GaitPrimitive, FORMAT as PRIMITIVE_FORMAT};
 use safeswim_core::JointPair;
@@ -403,7 +403,7 @@ pub fn write_outputs(dir: &Path, report: &SwimReport, traj: &Trajectories) -> Re
 pub fn load_quad_params(path: Option<&Path>) -> Result<QuadrupedParams> {
     match path {
         None => Ok(QuadrupedParams::default()),
-        Some(p) => QuadrupedParams::load(p).map_err(anyhow::Error::from),
+        Some(p) => QuadrupedParams::load(p).map_err(crate::error::LabError::from),
     }
 }
 

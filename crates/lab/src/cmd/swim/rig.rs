@@ -9,7 +9,7 @@ use super::{
 };
 use crate::inputs::load_params;
 use crate::output::write_json;
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use safeswim_rig::quad::{check_primitive, QuadRig, QuadRigConfig, TrialRecord};
 use serde::Serialize;
 use std::path::Path;
