@@ -3,7 +3,9 @@
 //! The binary is a thin layer: it parses the command line, resolves files into run plans, and
 //! calls the library crates (`safeswim-core`, `safeswim-sim`, `safeswim-learn`, `safeswim-rig`). See `safeswim --help`.
 
-use safeswim_lab::cmd;
+mod args;
+mod bar;
+mod cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -12,6 +12,7 @@ pub mod inputs;
 pub mod output;
 pub mod plot;
 pub mod progress;
+pub mod progress_csv;
 pub mod report;
 pub mod rig_env;
 pub mod run_dir;

@@ -115,8 +115,8 @@ impl RunDir {
 
     /// Reads the first `episodes` rows of `progress.csv`, whose columns must be the ones this
     /// build writes for the run's configuration.
-    pub fn read_progress(&self, episodes: usize) -> Result<crate::progress::ProgressLog> {
-        crate::progress::ProgressLog::resume(
+    pub fn read_progress(&self, episodes: usize) -> Result<crate::progress_csv::ProgressLog> {
+        crate::progress_csv::ProgressLog::resume(
             &self.progress(),
             crate::cmd::train::header(&self.read_config()?),
             episodes,

@@ -10,7 +10,7 @@ use crate::cmd::learning::{env_settings, load_config, load_demos, make_any_env, 
 use crate::inputs::load_params;
 use crate::output::ensure_dir;
 use crate::plot::{write_panels, Panel, Series, PALETTE};
-use crate::progress::ProgressLog;
+use crate::progress_csv::ProgressLog;
 use crate::rig_env::{load_rig, AnyEnv};
 use crate::run_dir::{RunDir, RunInfo};
 use crate::tensorboard::{list_event_files, wall_time_now, EventWriter};

@@ -8,7 +8,7 @@
 //! feasibility and the towing-tank claims on both, and says which is which.
 
 use super::summary::MethodEval;
-use crate::progress::ProgressLog;
+use crate::progress_csv::ProgressLog;
 use crate::run_dir::RunDir;
 use crate::error::{bail, Result};
 use safeswim_learn::eval::{EvalReport, EvalRollout};

@@ -14,7 +14,7 @@
 //! itself has a standard error of about 0.5 σ of the per-episode cost, so a run whose cost
 //! wanders by 0.2 d per episode will now and then be flagged though settled.
 
-use crate::progress::ProgressLog;
+use crate::progress_csv::ProgressLog;
 
 /// Episodes at the end of a run the rule looks at.
 pub const WINDOW: usize = 50;

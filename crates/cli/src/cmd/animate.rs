@@ -1,0 +1,3 @@
+//! `safeswim animate`.
+
+pub use safeswim_lab::cmd::animate::*;

@@ -1,0 +1,3 @@
+//! `safeswim bf-search`.
+
+pub use safeswim_lab::cmd::bf_search::*;

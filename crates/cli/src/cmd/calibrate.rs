@@ -1,0 +1,3 @@
+//! `safeswim calibrate`.
+
+pub use safeswim_lab::cmd::calibrate::*;

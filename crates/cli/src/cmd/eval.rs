@@ -1,0 +1,3 @@
+//! `safeswim eval`.
+
+pub use safeswim_lab::cmd::eval::*;

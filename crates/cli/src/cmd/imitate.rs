@@ -1,0 +1,3 @@
+//! `safeswim imitate`.
+
+pub use safeswim_lab::cmd::imitate::*;

@@ -1,0 +1,3 @@
+//! `safeswim pid-plant`.
+
+pub use safeswim_lab::cmd::pid_plant::*;

@@ -1,0 +1,3 @@
+//! `safeswim record-gait`.
+
+pub use safeswim_lab::cmd::record_gait::*;

@@ -1,0 +1,3 @@
+//! `safeswim reproduce`.
+
+pub use safeswim_lab::cmd::reproduce::*;

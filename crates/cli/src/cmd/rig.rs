@@ -1,0 +1,3 @@
+//! `safeswim rig`.
+
+pub use safeswim_lab::cmd::rig::*;

@@ -1,0 +1,3 @@
+//! `safeswim robustness`.
+
+pub use safeswim_lab::cmd::robustness::*;

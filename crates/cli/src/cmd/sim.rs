@@ -1,0 +1,3 @@
+//! `safeswim sim`.
+
+pub use safeswim_lab::cmd::sim::*;

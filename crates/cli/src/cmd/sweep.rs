@@ -1,0 +1,3 @@
+//! `safeswim sweep`.
+
+pub use safeswim_lab::cmd::sweep::*;

@@ -1,0 +1,3 @@
+//! `safeswim swim`.
+
+pub use safeswim_lab::cmd::swim::*;

@@ -1,0 +1,3 @@
+//! `safeswim train`.
+
+pub use safeswim_lab::cmd::train::*;
