@@ -41,3 +41,6 @@ impl Progress for Bar {
         self.0.finish_and_clear();
     }
 }
+
+/// The bar of a sweep's training: episodes trained over all its runs.
+pub const SWEEP_EPISODES: &str = "[{elapsed_precise}] {bar:40} {pos}/{len} episodes of {msg} (eta {eta})";

@@ -95,26 +95,26 @@ fn main() -> ExitCode {
         // Colour codes only for a terminal: task logs of cluster jobs are files.
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
-    let result = match &cli.command {
-        Command::Sim(a) => cmd::sim::run(a),
-        Command::BfSearch(a) => cmd::bf_search::run(a),
-        Command::Imitate(a) => cmd::imitate::run(a),
-        Command::Train(a) => cmd::train::run(a),
-        Command::Eval(a) => cmd::eval::run(a),
-        Command::RecordGait(a) => cmd::record_gait::run(a),
-        Command::Swim(a) => cmd::swim::run(a),
-        Command::Reproduce(a) => cmd::reproduce::run(a),
-        Command::Animate(a) => cmd::animate::run(a),
-        Command::Calibrate(a) => cmd::calibrate::run(a),
-        Command::Robustness(a) => cmd::robustness::run(a),
-        Command::Sweep(a) => cmd::sweep::run(a),
-        Command::PidPlant(a) => cmd::pid_plant::run(a),
-        Command::Rig(a) => cmd::rig::run(a),
+    let result: anyhow::Result<()> = match &cli.command {
+        Command::Sim(a) => cmd::sim::run(a).map_err(Into::into),
+        Command::BfSearch(a) => cmd::bf_search::run(a).map_err(Into::into),
+        Command::Imitate(a) => cmd::imitate::run(a).map_err(Into::into),
+        Command::Train(a) => cmd::train::run(a).map_err(Into::into),
+        Command::Eval(a) => cmd::eval::run(a).map_err(Into::into),
+        Command::RecordGait(a) => cmd::record_gait::run(a).map_err(Into::into),
+        Command::Swim(a) => cmd::swim::run(a).map_err(Into::into),
+        Command::Reproduce(a) => cmd::reproduce::run(a).map_err(Into::into),
+        Command::Animate(a) => cmd::animate::run(a).map_err(Into::into),
+        Command::Calibrate(a) => cmd::calibrate::run(a).map_err(Into::into),
+        Command::Robustness(a) => cmd::robustness::run(a).map_err(Into::into),
+        Command::Sweep(a) => cmd::sweep::run(a).map_err(Into::into),
+        Command::PidPlant(a) => cmd::pid_plant::run(a).map_err(Into::into),
+        Command::Rig(a) => cmd::rig::run(a).map_err(Into::into),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {:#}", anyhow::Error::from(e));
+            eprintln!("error: {e:#}");
             ExitCode::from(1)
         }
     }

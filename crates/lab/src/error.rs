@@ -74,6 +74,18 @@ impl LabError {
         }
     }
 
+    /// The message with every cause after it, `: `-separated (what `anyhow` prints for `{:#}`).
+    pub fn chain(&self) -> String {
+        let mut text = self.to_string();
+        let mut cause = StdError::source(self);
+        while let Some(c) = cause {
+            text.push_str(": ");
+            text.push_str(&c.to_string());
+            cause = c.source();
+        }
+        text
+    }
+
     /// This error with `context` in front.
     pub fn context(self, context: impl Display) -> Self {
         LabError::Context { context: context.to_string(), source: Box::new(self) }
@@ -159,6 +171,7 @@ mod tests {
             .map(|e| e.to_string())
             .collect();
         assert_eq!(chain, ["loading the run", "reading a.toml", "gone"]);
+        assert_eq!(e.chain(), "loading the run: reading a.toml: gone");
         assert_eq!(None::<u8>.context("no value").unwrap_err().kind(), ErrorKind::Invalid);
     }
 }

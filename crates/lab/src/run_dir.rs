@@ -9,6 +9,7 @@
 //!   progress.csv        one row per episode, OmniSafe-style columns
 //!   tb/                 TensorBoard event files
 //!   learning_curve.svg  reward, average cost (with the cost limit) and λ per episode
+//!   done.json           written last, when every configured episode is trained
 //!   eval.json           written by `safeswim eval`
 //!   gait_primitive.json one steady cycle of the policy's commands (`safeswim record-gait`)
 //!   rig.toml            the rig configuration (runs on hardware with `--rig` only)
@@ -83,6 +84,21 @@ impl RunDir {
     pub fn curve(&self) -> PathBuf {
         self.root.join("learning_curve.svg")
     }
+    /// `done.json`: the marker that the run trained to its end.
+    pub fn done_marker(&self) -> PathBuf {
+        self.root.join("done.json")
+    }
+
+    /// Whether the run trained every configured episode and wrote its outputs.
+    pub fn is_done(&self) -> bool {
+        self.done_marker().exists() && self.checkpoint().exists()
+    }
+
+    /// Marks the run as trained to its end after `episodes` episodes (written atomically, last).
+    pub fn mark_done(&self, episodes: u64) -> Result<()> {
+        crate::output::write_json(&self.done_marker(), &serde_json::json!({ "episodes": episodes }))
+    }
+
     /// `eval.json`.
     pub fn eval(&self) -> PathBuf {
         self.root.join("eval.json")

@@ -27,6 +27,7 @@ use std::str::FromStr;
 
 /// A method of the paper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Preset {
     /// PPO without cost.
     Ppo,

@@ -9,10 +9,11 @@
 //! OUT/lambda-<λ>-s<seed>`); the command then finds them finished and only analyses them.
 
 use crate::cmd::sweep::manifest::{Base, Group, ManifestFile, Sweep, SWEEP_DIR};
-use crate::output::{ensure_dir, write_json};
-use crate::run_dir::RunDir;
+use crate::cmd::train::StartFiles;
 use crate::error::{bail, Context, Result};
-use clap::Args;
+use crate::output::{ensure_dir, write_json};
+use crate::progress::Progress;
+use crate::run_dir::RunDir;
 use safeswim_learn::pid::PidConfig;
 use safeswim_learn::pid_design::{design, fit_fopdt, pooled_sd, white_noise_sd, Design};
 use safeswim_learn::preset::Preset;
@@ -20,64 +21,59 @@ use serde::Serialize;
 use std::path::PathBuf;
 
 /// Periodic evaluations at the end of each run whose spread sizes the margin.
-const LAST_EVALS: usize = 5;
+pub const LAST_EVALS: usize = 5;
 
-/// Options of `safeswim pid-plant`.
-#[derive(Debug, Args)]
-pub struct PidPlantArgs {
+/// What a plant measurement trains and where.
+#[derive(Debug, Clone)]
+pub struct PidPlantOptions {
     /// Method whose plant is measured (a Lagrangian preset).
-    #[arg(long, default_value = "cppo-pid")]
-    pub algo: String,
-    /// The two fixed multipliers λ_lo, λ_hi (comma-separated): a small step around the λ the
-    /// controller works at, so that the response is the plant's small-signal one.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![1.0, 1.5])]
+    pub preset: Preset,
+    /// The two fixed multipliers λ_lo < λ_hi.
     pub lambdas: Vec<f64>,
-    /// Training seeds; each is run at both levels. Ten by default: two three-seed measurements
-    /// of nearly the same plant gave gains 3.5 times apart (docs/decisions.md, "PID gains sized
-    /// to the plant"), so three seeds do not pin the fit down.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0, 1, 2, 3, 4, 5, 6, 7, 8, 9])]
+    /// Training seeds; each is run at both levels.
     pub seeds: Vec<u64>,
     /// Episodes per run.
-    #[arg(long, default_value_t = 400, value_parser = clap::value_parser!(u64).range(16..=100_000))]
     pub episodes: u64,
-    /// More learner overrides (`--set` syntax) for every run, after the fixed λ.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    /// More learner overrides for every run, after the fixed λ.
     pub sets: Vec<String>,
     /// Simulator parameters, demonstrations and imitation model of every run.
-    #[command(flatten)]
-    pub start: crate::cmd::train::StartFiles,
+    pub start: StartFiles,
     /// Output directory (runs and `plant.json`).
-    #[arg(long, default_value = "runs/pid-plant")]
     pub out: PathBuf,
     /// Worker threads (0 = one per core).
-    #[arg(long, default_value_t = 0)]
     pub threads: usize,
-    /// Hide progress bars.
-    #[arg(long)]
-    pub no_progress: bool,
 }
 
 /// What `plant.json` holds.
-#[derive(Debug, Serialize)]
-struct PlantReport {
-    algo: String,
-    lambdas: [f64; 2],
-    seeds: Vec<u64>,
-    episodes: u64,
+#[derive(Debug, Clone, Serialize)]
+pub struct PlantReport {
+    /// The method measured.
+    pub algo: String,
+    /// The two λ levels.
+    pub lambdas: [f64; 2],
+    /// The seeds run at each level.
+    pub seeds: Vec<u64>,
+    /// Episodes per run.
+    pub episodes: u64,
     /// Mean training cost over the last quarter, per level (N).
-    steady_cost: [f64; 2],
+    pub steady_cost: [f64; 2],
     /// The mean-action evaluation cost over each run's last evaluations, per level (N).
-    steady_eval_cost: [f64; 2],
-    design: Design,
+    pub steady_eval_cost: [f64; 2],
+    /// The fitted plant and the gains sized to it.
+    pub design: Design,
 }
 
 fn run_dir_name(lambda: f64, seed: impl std::fmt::Display) -> String {
     format!("lambda-{lambda}-s{seed}")
 }
 
-/// Runs the command.
-pub fn run(args: &PidPlantArgs) -> Result<()> {
-    let preset: Preset = args.algo.parse().map_err(|e| crate::error::invalid!("{e}"))?;
+/// Trains the runs (skipping finished ones), fits the plant and sizes the gains; writes
+/// `OUT/plant.json` and returns it. `progress` counts the episodes trained.
+pub fn measure(args: &PidPlantOptions, progress: &dyn Progress) -> Result<PlantReport> {
+    let preset = args.preset;
+    if args.episodes < 16 {
+        bail!("--episodes: at least 16 per run (got {})", args.episodes);
+    }
     let &[lo, hi] = args.lambdas.as_slice() else {
         bail!("--lambdas takes exactly two values, λ_lo,λ_hi (got {})", args.lambdas.len());
     };
@@ -126,7 +122,7 @@ pub fn run(args: &PidPlantArgs) -> Result<()> {
     };
     let sweep = Sweep::resolve(file, &root.join(SWEEP_DIR).join("manifest.toml"))?;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build().context("starting worker threads")?;
-    let failures = crate::cmd::sweep::task::run_local(&sweep, &pool, !args.no_progress)?;
+    let failures = crate::cmd::sweep::task::run_local(&sweep, &pool, progress)?;
     if !failures.is_empty() {
         let lines: Vec<String> = failures.into_iter().map(|(_, e)| e).collect();
         bail!("{} run(s) failed:\n  {}", lines.len(), lines.join("\n  "));
@@ -183,24 +179,5 @@ pub fn run(args: &PidPlantArgs) -> Result<()> {
         design: gains.clone(),
     };
     write_json(&root.join("plant.json"), &report)?;
-    let p = &gains.plant;
-    println!("plant of {} between λ = {lo} and {hi} ({} seeds, {n} episodes):", preset.name(), args.seeds.len());
-    println!(
-        "  steady training cost {:.4} / {:.4} N; gain K = {:+.4} N per unit λ, lag T = {:.1}, delay θ = {:.0} episodes (RMS residual {:.4} N)",
-        report.steady_cost[0], report.steady_cost[1], p.gain, p.lag, p.delay, p.rms_residual
-    );
-    println!(
-        "  noise: σ = {:.4} N episode to episode; spread of the last {LAST_EVALS} evaluations s = {:.4} N",
-        gains.noise_sd, gains.eval_spread
-    );
-    println!(
-        "gains (SIMC, τ_c = θ' = {:.1} with the EMA's lag {:.1}, τ_I = {:.1}): λ jitter from the noise ≈ {:.3}",
-        gains.tau_c, gains.filter_lag, gains.tau_i, gains.lambda_jitter
-    );
-    println!(
-        "[pid]\nkp = {:.3}\nki = {:.4}\nkd = {:.3}\n# training margin δ = s\nmargin = {:.4}",
-        gains.kp, gains.ki, gains.kd, gains.margin
-    );
-    println!("written: {}", root.join("plant.json").display());
-    Ok(())
+    Ok(report)
 }

@@ -7,6 +7,7 @@
 //! uninterrupted one (wall-time columns aside).
 
 use crate::cmd::learning::{env_settings, load_config, load_demos, make_any_env, randomize};
+use crate::error::{bail, Context, Result};
 use crate::inputs::load_params;
 use crate::output::ensure_dir;
 use crate::plot::{write_panels, Panel, Series, PALETTE};
@@ -14,73 +15,136 @@ use crate::progress_csv::ProgressLog;
 use crate::rig_env::{load_rig, AnyEnv};
 use crate::run_dir::{RunDir, RunInfo};
 use crate::tensorboard::{list_event_files, wall_time_now, EventWriter};
-use crate::error::{bail, Context, Result};
-use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use safeswim_core::io::write_atomic;
+use safeswim_core::JointPair;
 use safeswim_learn::config::PpoConfig;
 use safeswim_learn::log::EpisodeLog;
 use safeswim_learn::model::ModelSnapshot;
 use safeswim_learn::preset::Preset;
 use safeswim_learn::trainer::{Initialization, Trainer};
-use std::path::PathBuf;
-
-/// Options of `safeswim train`.
-#[derive(Debug, Args)]
-pub struct TrainArgs {
-    /// Method preset: ppo, ppo-penalty, cppo-pid, cppo-pid-h, acppo-pid, acppo-pid-no-cycle,
-    /// acppo-pid-no-asym, acppo-pid-no-il.
-    #[arg(long, default_value = "acppo-pid")]
-    pub algo: String,
-    /// Master seed (weights, exploration noise, minibatch order, env noise).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Training episodes (one PPO update each); the config's value (400) when omitted.
-    #[arg(long)]
-    pub episodes: Option<u64>,
-    /// Learner configuration (TOML); the documented defaults when omitted.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Override a configuration value after the preset, e.g. `--set pid.kp=0.5` (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub sets: Vec<String>,
-    /// Simulator parameters, demonstrations and imitation model.
-    #[command(flatten)]
-    pub start: StartFiles,
-    /// Run directory; `runs/train/<algo>-s<seed>` when omitted.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Train on the rig this configuration describes (servo bus, force/torque sensor,
-    /// carriage) instead of the simulator. With `--resume` it replaces the run's stored rig file
-    /// (ports may change between sessions); without it a resumed rig run uses the stored file.
-    #[arg(long, value_name = "FILE")]
-    pub rig: Option<PathBuf>,
-    /// Continue the run in RUN_DIR from its last checkpoint (all other options but `--rig` are
-    /// ignored).
-    #[arg(long, value_name = "RUN_DIR")]
-    pub resume: Option<PathBuf>,
-    /// Hide the progress bar.
-    #[arg(long)]
-    pub no_progress: bool,
-    /// Threads for each PPO update: the native engine runs the policy, the reward critic and
-    /// the cost critics side by side (at most 3 are used). Results are the same for any value.
-    /// 0: one per core, up to 3.
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
-}
+use safeswim_rig::RigConfig;
+use safeswim_sim::TowingTankParams;
+use std::path::{Path, PathBuf};
 
 /// The files a training run starts from; shared by every command that trains.
-#[derive(Debug, Clone, Args)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct StartFiles {
-    /// Simulator parameter file (TOML); the embedded default when omitted.
-    #[arg(long)]
+    /// Simulator parameter file (TOML); the embedded default when `None`.
     pub params: Option<PathBuf>,
-    /// Demonstrations (phase clock and start pose of the episodes).
-    #[arg(long, default_value = "runs/bf-search/demonstrations.json")]
+    /// Demonstrations: the phase clock and the start pose of the episodes.
     pub demos: PathBuf,
-    /// Imitation model every IL-initialised preset starts from (`safeswim imitate`).
-    #[arg(long, default_value = "runs/il/model.ckpt")]
+    /// Imitation model every IL-initialised preset starts from.
     pub il: PathBuf,
+}
+
+impl Default for StartFiles {
+    /// Where `bf-search` and `imitate` write by default.
+    fn default() -> Self {
+        StartFiles {
+            params: None,
+            demos: PathBuf::from("runs/bf-search/demonstrations.json"),
+            il: PathBuf::from("runs/il/model.ckpt"),
+        }
+    }
+}
+
+/// A new training run as asked for, before any file is read: what `safeswim train` and
+/// `safeswim.train` take.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainSpec {
+    /// The method.
+    pub preset: Preset,
+    /// Master seed (weights, exploration noise, minibatch order, env noise).
+    pub seed: u64,
+    /// Training episodes; the configuration's value when `None`.
+    pub episodes: Option<u64>,
+    /// Learner configuration (TOML); the documented defaults when `None`.
+    pub config: Option<PathBuf>,
+    /// `KEY=VALUE` overrides applied after the preset.
+    pub sets: Vec<String>,
+    /// Parameters, demonstrations and imitation model.
+    pub start: StartFiles,
+    /// Run directory; `runs/train/<preset>-s<seed>` when `None`.
+    pub out: Option<PathBuf>,
+    /// A rig configuration to train on instead of the simulator.
+    pub rig: Option<PathBuf>,
+}
+
+impl TrainSpec {
+    /// A run of `preset` with seed 0 and every other input at its default.
+    pub fn new(preset: Preset) -> Self {
+        TrainSpec {
+            preset,
+            seed: 0,
+            episodes: None,
+            config: None,
+            sets: Vec::new(),
+            start: StartFiles::default(),
+            out: None,
+            rig: None,
+        }
+    }
+
+    /// The learner configuration this run trains with: the config file (or the defaults), the
+    /// seed and episode count, the preset, then the overrides; validated.
+    pub fn resolve_config(&self) -> Result<PpoConfig> {
+        let mut base = load_config(self.config.as_deref(), &[])?;
+        base.seed = self.seed;
+        if let Some(n) = self.episodes {
+            base.episodes = n;
+        }
+        let cfg = crate::cmd::learning::apply_sets(&self.preset.apply(base), &self.sets)?;
+        cfg.validate().context("invalid learner configuration")?;
+        Ok(cfg)
+    }
+
+    /// The run directory.
+    pub fn out_dir(&self) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| format!("runs/train/{}-s{}", self.preset.name(), self.seed).into())
+    }
+}
+
+/// A new run resolved: every input read and checked, nothing written yet.
+#[derive(Debug, Clone)]
+pub struct TrainPlan {
+    /// The method.
+    pub preset: Preset,
+    /// The resolved learner configuration (seed included).
+    pub config: PpoConfig,
+    /// The simulator parameters.
+    pub params: TowingTankParams,
+    /// Phase-clock frequency the demonstrations imply (Hz).
+    pub phase_clock_hz: f64,
+    /// Pose every episode starts from.
+    pub reset_pose: JointPair,
+    /// The imitation model the run starts from, when its preset uses one.
+    pub il: Option<PathBuf>,
+    /// The rig to train on, if any.
+    pub rig: Option<RigConfig>,
+    /// The run directory.
+    pub out: PathBuf,
+}
+
+impl TrainPlan {
+    /// Reads and checks what `spec` names. Fails before anything is written.
+    pub fn resolve(spec: &TrainSpec) -> Result<Self> {
+        let config = spec.resolve_config()?;
+        let params = load_params(spec.start.params.as_deref())?;
+        let demos = load_demos(&spec.start.demos)?;
+        let (phase_clock_hz, reset_pose) = env_settings(&demos, &params);
+        let out = spec.out_dir();
+        if RunDir::at(&out).checkpoint().exists() {
+            bail!("{} already holds a run; continue it with --resume {0} or choose another --out", out.display());
+        }
+        let il = config.il_init.then(|| spec.start.il.clone());
+        if let Some(il) = &il {
+            if !il.exists() {
+                bail!("imitation model {} not found: run `safeswim imitate` first (or pass --il FILE)", il.display());
+            }
+        }
+        let rig = spec.rig.as_deref().map(load_rig).transpose()?;
+        Ok(TrainPlan { preset: spec.preset, config, params, phase_clock_hz, reset_pose, il, rig, out })
+    }
 }
 
 /// A training run in progress: its directory, env, trainer and logs.
@@ -94,19 +158,49 @@ pub struct Session {
 }
 
 impl Session {
-    /// Starts the run `args` describes, or continues `args.resume`.
-    pub fn open(args: &TrainArgs) -> Result<Self> {
-        let mut s = match &args.resume {
-            Some(root) => resume(root, args.rig.as_deref())?,
-            None => start(args)?,
-        };
-        let threads = match args.threads {
+    /// Starts the run `plan` describes: writes its directory's set-up files.
+    pub fn start(plan: &TrainPlan) -> Result<Self> {
+        start(plan)
+    }
+
+    /// Continues the run in `root` from its last checkpoint; `rig` replaces the stored rig file.
+    pub fn resume(root: &Path, rig: Option<&Path>) -> Result<Self> {
+        resume(root, rig)
+    }
+
+    /// Threads for each PPO update (0: one per core, up to 3); results do not depend on it.
+    pub fn set_threads(&mut self, threads: usize) {
+        let threads = match threads {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()).min(3),
             n => n,
         };
-        s.trainer.set_update_threads(threads);
-        tracing::debug!(engine = s.trainer.update_engine(), threads, "PPO updates");
-        Ok(s)
+        self.trainer.set_update_threads(threads);
+        tracing::debug!(engine = self.trainer.update_engine(), threads, "PPO updates");
+    }
+
+    /// The run's directory.
+    pub fn dir(&self) -> &RunDir {
+        &self.dir
+    }
+
+    /// The learner configuration it trains with.
+    pub fn config(&self) -> &PpoConfig {
+        &self.cfg
+    }
+
+    /// The rows logged so far.
+    pub fn progress(&self) -> &ProgressLog {
+        &self.progress
+    }
+
+    /// Which engine runs the PPO updates.
+    pub fn update_engine(&self) -> &'static str {
+        self.trainer.update_engine()
+    }
+
+    /// The rig's loop timing and fault report, for a run on hardware.
+    pub fn rig_report(&self) -> Option<safeswim_rig::RigReport> {
+        self.env.rig().map(|r| r.report())
     }
 
     /// Episodes completed so far.
@@ -144,7 +238,8 @@ impl Session {
             on_episode(&log);
         }
         self.env.write_report(&self.dir.rig_report())?;
-        write_curve(&self.progress, self.cfg.cost_limit, &self.dir.curve())
+        write_curve(&self.progress, self.cfg.cost_limit, &self.dir.curve())?;
+        self.dir.mark_done(self.trainer.episode())
     }
 }
 
@@ -156,63 +251,39 @@ pub fn header(cfg: &PpoConfig) -> Vec<String> {
     EpisodeLog::header(&set.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), &randomized)
 }
 
-/// The preset and the learner configuration a new run of `args` trains with: the config file
-/// (or the defaults), the seed and episode count, the preset, then the `--set` overrides.
-pub fn resolve_config(args: &TrainArgs) -> Result<(Preset, PpoConfig)> {
-    let preset: Preset = args.algo.parse().map_err(|e| crate::error::invalid!("{e}"))?;
-    let mut base = load_config(args.config.as_deref(), &[])?;
-    base.seed = args.seed;
-    if let Some(n) = args.episodes {
-        base.episodes = n;
-    }
-    let cfg = crate::cmd::learning::apply_sets(&preset.apply(base), &args.sets)?;
-    cfg.validate().context("invalid learner configuration")?;
-    Ok((preset, cfg))
-}
-
-fn start(args: &TrainArgs) -> Result<Session> {
-    let (preset, cfg) = resolve_config(args)?;
-    let params = load_params(args.start.params.as_deref())?;
-    let demos = load_demos(&args.start.demos)?;
-    let (phase_clock_hz, reset_pose) = env_settings(&demos, &params);
-    let dir =
-        RunDir::at(&args.out.clone().unwrap_or_else(|| format!("runs/train/{}-s{}", preset.name(), args.seed).into()));
-    if dir.checkpoint().exists() {
-        bail!("{} already holds a run; continue it with --resume {0} or choose another --out", dir.root().display());
-    }
-    let init = if cfg.il_init {
-        let il = &args.start.il;
-        if !il.exists() {
-            bail!("imitation model {} not found: run `safeswim imitate` first (or pass --il FILE)", il.display());
+fn start(plan: &TrainPlan) -> Result<Session> {
+    let cfg = &plan.config;
+    let dir = RunDir::at(&plan.out);
+    let init = match &plan.il {
+        Some(il) => {
+            Initialization::Imitation(Box::new(ModelSnapshot::load(il).context("loading the imitation model")?))
         }
-        Initialization::Imitation(Box::new(ModelSnapshot::load(il).context("loading the imitation model")?))
-    } else {
-        Initialization::Scratch
+        None => Initialization::Scratch,
     };
     ensure_dir(dir.root())?;
     let info = RunInfo {
-        algo: preset.name().to_string(),
-        seed: args.seed,
-        phase_clock_hz,
-        reset_pose,
-        il_model: cfg.il_init.then(|| args.start.il.clone()),
+        algo: plan.preset.name().to_string(),
+        seed: cfg.seed,
+        phase_clock_hz: plan.phase_clock_hz,
+        reset_pose: plan.reset_pose,
+        il_model: plan.il.clone(),
     };
     write_atomic(&dir.info(), serde_json::to_string_pretty(&info)?.as_bytes())?;
     write_atomic(&dir.config(), cfg.to_toml()?.as_bytes())?;
-    write_atomic(&dir.params(), params.to_toml_string().as_bytes())?;
-    let rig = args.rig.as_deref().map(load_rig).transpose()?;
-    if let Some(r) = &rig {
+    write_atomic(&dir.params(), plan.params.to_toml_string().as_bytes())?;
+    if let Some(r) = &plan.rig {
         write_atomic(&dir.rig(), r.to_toml_string().as_bytes())?;
     }
-    let mut env = make_any_env(&params, rig.as_ref(), phase_clock_hz, reset_pose, Some(&dir.rig_log()))?;
+    let mut env =
+        make_any_env(&plan.params, plan.rig.as_ref(), plan.phase_clock_hz, plan.reset_pose, Some(&dir.rig_log()))?;
     randomize(&mut env, &cfg.randomize)?;
     let trainer = Trainer::new(cfg.clone(), init).context("setting up the trainer")?;
-    let progress = ProgressLog::new(&dir.progress(), header(&cfg));
-    let tb = EventWriter::create(&dir.tensorboard(), preset.name()).context("creating the TensorBoard log")?;
-    Ok(Session { dir, cfg, env, trainer, progress, tb })
+    let progress = ProgressLog::new(&dir.progress(), header(cfg));
+    let tb = EventWriter::create(&dir.tensorboard(), plan.preset.name()).context("creating the TensorBoard log")?;
+    Ok(Session { dir, cfg: cfg.clone(), env, trainer, progress, tb })
 }
 
-fn resume(root: &std::path::Path, rig_file: Option<&std::path::Path>) -> Result<Session> {
+fn resume(root: &Path, rig_file: Option<&Path>) -> Result<Session> {
     let dir = RunDir::at(root);
     // A run killed mid-write leaves the temporary of its last atomic write behind.
     let stale = safeswim_core::io::remove_stale_temporaries(dir.root())
@@ -285,45 +356,4 @@ pub fn write_curve(progress: &ProgressLog, cost_limit: f64, path: &std::path::Pa
             },
         ],
     )
-}
-
-/// Runs the command.
-pub fn run(args: &TrainArgs) -> Result<()> {
-    let mut s = Session::open(args)?;
-    tracing::info!("PPO updates on the {} engine", s.trainer.update_engine());
-    let bar = if args.no_progress { ProgressBar::hidden() } else { ProgressBar::new(s.episodes()) };
-    bar.set_style(
-        ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {pos}/{len} episodes {msg}")
-            .expect("valid template"),
-    );
-    bar.set_position(s.episode());
-    s.run_to_end(|log| {
-        bar.set_position(log.episode + 1);
-        bar.set_message(format!(
-            "reward {:.2}  cost {:.3}  λ {:.3}",
-            log.ep_ret, log.ep_avg_cost, log.lagrange_multiplier
-        ));
-    })?;
-    bar.finish_and_clear();
-    if let Some(r) = s.env.rig() {
-        let t = r.report().timing;
-        println!(
-            "rig loop: {} periods, {} deadline misses, jitter p99 {:.3} ms (report: {})",
-            t.periods,
-            t.deadline_misses,
-            t.jitter_p99_ms,
-            s.dir.rig_report().display()
-        );
-    }
-    let ret = s.progress.column("Metrics/EpRet").unwrap_or_default();
-    let cost = s.progress.column("Metrics/EpAvgCost").unwrap_or_default();
-    if let (Some(r), Some(c)) = (ret.last(), cost.last()) {
-        println!(
-            "episode {}: reward {r:.3}, average cost {c:.4} (limit {})",
-            s.progress.rows().len(),
-            s.cfg.cost_limit
-        );
-    }
-    println!("run directory: {}", s.dir.root().display());
-    Ok(())
 }

@@ -67,7 +67,7 @@ pub fn measure(p: &Profile, l: &Layout, evals: &[super::summary::MethodEval]) ->
             let gait_period = match crate::cmd::record_gait::record_run(&root, p.eval.seed.wrapping_add(1)) {
                 Ok(g) => Some(g.period_s * rate),
                 Err(e) => {
-                    tracing::warn!("{}: no gait period to hold its cycles against: {e:#}", root.display());
+                    tracing::warn!("{}: no gait period to hold its cycles against: {}", root.display(), e.chain());
                     None
                 }
             };

@@ -295,7 +295,7 @@ fn training_sweep(p: &Profile, l: &Layout) -> Result<Sweep> {
 fn stage_train(p: &Profile, l: &Layout, pool: &rayon::ThreadPool, show: bool) -> Result<()> {
     write_variant_configs(p, l)?;
     let sweep = training_sweep(p, l)?;
-    let failures = crate::cmd::sweep::task::run_local(&sweep, pool, show)?;
+    let failures = crate::cmd::sweep::task::run_local(&sweep, pool, &crate::progress::Silent)?; // TODO(reproduce→cli): the bar
     if !failures.is_empty() {
         let lines: Vec<String> = failures.into_iter().map(|(_, e)| e).collect();
         bail!("{} training run(s) failed:\n  {}", lines.len(), lines.join("\n  "));
@@ -433,7 +433,7 @@ fn stage_gaits(p: &Profile, l: &Layout, methods: &[MethodEval], limb: &TowingTan
                             g
                         }
                         Err(e) => {
-                            tracing::warn!(method = %m.method, seed, "no gait to transfer: {e:#}");
+                            tracing::warn!(method = %m.method, seed, "no gait to transfer: {}", e.chain());
                             continue;
                         }
                     }

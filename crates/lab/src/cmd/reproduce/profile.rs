@@ -302,7 +302,7 @@ mod tests {
         assert!(Profile::from_toml(&bad).is_err());
         assert!(Profile::from_toml("name = 'x'").is_err());
         let bad = PAPER_TOML.replace("limit = 0.2", "limit = -0.2");
-        assert!(format!("{:#}", Profile::from_toml(&bad).unwrap_err()).contains("second_constraint"));
+        assert!(Profile::from_toml(&bad).unwrap_err().chain().contains("second_constraint"));
         let bad = PAPER_TOML.replace("signal = \"torque_rms\"", "signal = \"heave\"");
         assert!(Profile::from_toml(&bad).is_err());
     }

@@ -35,9 +35,10 @@
 //! or non-list axes, `--set` keys the learner config does not have and directory templates that
 //! do not give every variant its own directory — all before anything runs.
 
-use crate::cmd::train::{resolve_config, TrainArgs};
-use crate::inputs::load_params;
+use crate::cmd::train::{Session, StartFiles, TrainPlan, TrainSpec};
 use crate::error::{bail, Context, Result};
+use crate::inputs::load_params;
+use crate::run_dir::RunDir;
 use safeswim_learn::preset::Preset;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -194,27 +195,30 @@ pub struct Variant {
 }
 
 impl Variant {
-    /// The `train` invocation of this variant: a fresh run, or a resume when its directory holds
-    /// a checkpoint.
-    pub fn train_args(&self, threads: usize) -> TrainArgs {
-        let resume = self.dir.join("checkpoint.ckpt").exists().then(|| self.dir.clone());
-        TrainArgs {
-            algo: self.preset.clone(),
+    /// The training run of this variant.
+    pub fn train_spec(&self) -> Result<TrainSpec> {
+        let preset = self.preset.parse::<Preset>().map_err(|e| crate::error::invalid!("preset: {e}"))?;
+        Ok(TrainSpec {
+            preset,
             seed: self.seed,
             episodes: Some(self.episodes),
             config: self.config.clone(),
             sets: self.sets.clone(),
-            start: crate::cmd::train::StartFiles {
-                params: self.params.clone(),
-                demos: self.demos.clone(),
-                il: self.il.clone(),
-            },
+            start: StartFiles { params: self.params.clone(), demos: self.demos.clone(), il: self.il.clone() },
             out: Some(self.dir.clone()),
             rig: None,
-            resume,
-            no_progress: true,
-            threads,
-        }
+        })
+    }
+
+    /// Opens this variant's run: a fresh one, or a resume when its directory holds a checkpoint.
+    pub fn open_session(&self, threads: usize) -> Result<Session> {
+        let mut s = if RunDir::at(&self.dir).checkpoint().exists() {
+            Session::resume(&self.dir, None)?
+        } else {
+            Session::start(&TrainPlan::resolve(&self.train_spec()?)?)?
+        };
+        s.set_threads(threads);
+        Ok(s)
     }
 
     /// A short description: group, preset, seed and axis values.
@@ -454,11 +458,10 @@ impl Draft {
             il: il.to_path_buf(),
             axes: self.shown,
         };
-        v.preset.parse::<Preset>().map_err(|e| crate::error::invalid!("preset: {e}"))?;
-        let mut args = v.train_args(1);
-        args.episodes = self.episodes;
-        let (preset, cfg) = resolve_config(&args)?;
-        v.preset = preset.name().to_string();
+        let mut spec = v.train_spec()?;
+        spec.episodes = self.episodes;
+        let cfg = spec.resolve_config()?;
+        v.preset = spec.preset.name().to_string();
         v.episodes = cfg.episodes;
         let params = load_params(v.params.as_deref())?;
         let mut h = Sha256::new();

@@ -298,7 +298,7 @@ fn run_sweep(a: &RunArgs) -> Result<()> {
             }
             let jobs = if a.jobs == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { a.jobs };
             let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
-            let failures = task::run_local(&sweep, &pool, show)?;
+            let failures = task::run_local(&sweep, &pool, &crate::progress::Silent)?; // TODO(sweep→cli): the bar
             for (i, e) in &failures {
                 tracing::error!("variant {i}: {e}");
             }

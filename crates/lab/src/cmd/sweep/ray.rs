@@ -258,7 +258,7 @@ fn save_log(sweep: &Sweep, client: &RayClient, s: &Submission) {
             &sweep.log(s.index),
             &format!("--- Ray job {} ---\n{}", s.submission_id, text.trim_end()),
         ),
-        Err(e) => tracing::warn!("no log for {}: {e:#}", s.submission_id),
+        Err(e) => tracing::warn!("no log for {}: {}", s.submission_id, e.chain()),
     }
 }
 

@@ -130,10 +130,10 @@ pub fn episodes_logged(dir: &Path) -> u64 {
         .unwrap_or(0)
 }
 
-/// Whether the run in `dir` is finished: its learning curve is written after the last
-/// checkpoint, so both existing means every episode was trained.
+/// Whether the run in `dir` trained every episode (its done marker; an older run without one is
+/// resumed, finds nothing left to train and writes it).
 pub fn finished(dir: &Path) -> bool {
-    dir.join("learning_curve.svg").exists() && dir.join("checkpoint.ckpt").exists()
+    crate::run_dir::RunDir::at(dir).is_done()
 }
 
 /// Reads the lease of `dir`, if any (an unreadable one counts as none: it is rewritten).
@@ -177,7 +177,13 @@ impl Claim {
         let now = unix_now();
         if let Some(l) = read_lease(dir) {
             if l.state == LeaseState::Running && alive(&l, now, stale_after) {
-                crate::error::bail!("{} is already being trained by {} (pid {} on {})", dir.display(), l.via, l.pid, l.host);
+                crate::error::bail!(
+                    "{} is already being trained by {} (pid {} on {})",
+                    dir.display(),
+                    l.via,
+                    l.pid,
+                    l.host
+                );
             }
         }
         let token = (std::process::id() as u64) << 32 | NEXT_TOKEN.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -292,7 +298,7 @@ mod tests {
         std::fs::write(dir.join("checkpoint.ckpt"), b"x").unwrap();
         claim.release().unwrap();
         assert_eq!(status(dir, STALE_AFTER), Status::Interrupted { episodes: 0 });
-        std::fs::write(dir.join("learning_curve.svg"), b"x").unwrap();
+        std::fs::write(dir.join("done.json"), b"{}").unwrap();
         assert_eq!(status(dir, STALE_AFTER), Status::Done);
     }
 }

@@ -2,8 +2,8 @@
 
 use super::manifest::{Sweep, Variant};
 use super::state::{self, Claim, Status, STALE_AFTER};
-use crate::cmd::train::Session;
 use crate::error::{bail, Context, Result};
+use crate::progress::Progress;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::io::Write;
@@ -25,7 +25,7 @@ pub fn train_variant(
     let mut claim = Claim::take(&v.dir, via, STALE_AFTER)?;
     let mut last = Instant::now();
     let result = (|| -> Result<()> {
-        let mut s = Session::open(&v.train_args(threads))?;
+        let mut s = v.open_session(threads)?;
         if s.episodes() != v.episodes {
             bail!(
                 "the run in {} was configured for {} episodes, the manifest asks {}",
@@ -39,7 +39,7 @@ pub fn train_variant(
             if last.elapsed() >= Duration::from_secs(1) {
                 last = Instant::now();
                 if let Err(e) = claim.refresh() {
-                    tracing::warn!("{e:#}");
+                    tracing::warn!("{}", e.chain());
                 }
             }
             on_episode();
@@ -48,7 +48,7 @@ pub fn train_variant(
     match result {
         Ok(()) => claim.release(),
         Err(e) => {
-            let text = format!("{e:#}");
+            let text = e.chain();
             append_log(&sweep.log(v.index), &format!("variant {} ({}) failed: {text}", v.index, v.id));
             claim.fail(&text)?;
             Err(e)
@@ -76,6 +76,14 @@ pub fn episode_bar(sweep: &Sweep, show: bool) -> ProgressBar {
     bar
 }
 
+/// Starts `progress` on a sweep: its length is every variant's episodes, its position the
+/// episodes already trained, its message the number of runs.
+pub fn start_episodes(sweep: &Sweep, progress: &dyn Progress) {
+    progress.start(sweep.variants.iter().map(|v| v.episodes).sum());
+    progress.message(&format!("{} runs", sweep.variants.len()));
+    progress.set_position(episodes_done(sweep));
+}
+
 /// Episodes trained so far over the sweep, read from the run directories.
 pub fn episodes_done(sweep: &Sweep) -> u64 {
     sweep
@@ -88,7 +96,7 @@ pub fn episodes_done(sweep: &Sweep) -> u64 {
 /// The local backend: every variant that is not done or running elsewhere, on `pool`, one
 /// single-threaded run per worker (the runs, not the networks of one update, share the cores).
 /// Returns the failures as `(index, error)`.
-pub fn run_local(sweep: &Sweep, pool: &rayon::ThreadPool, show: bool) -> Result<Vec<(usize, String)>> {
+pub fn run_local(sweep: &Sweep, pool: &rayon::ThreadPool, progress: &dyn Progress) -> Result<Vec<(usize, String)>> {
     sweep.write_record()?;
     let todo: Vec<&Variant> =
         sweep.variants.iter().filter(|v| state::status(&v.dir, STALE_AFTER).wants_task()).collect();
@@ -96,18 +104,17 @@ pub fn run_local(sweep: &Sweep, pool: &rayon::ThreadPool, show: bool) -> Result<
     if skipped > 0 {
         tracing::info!("{skipped} of {} variants already done or running elsewhere", sweep.variants.len());
     }
-    let bar = episode_bar(sweep, show);
-    bar.set_position(episodes_done(sweep));
+    start_episodes(sweep, progress);
     let failures = pool.install(|| {
         todo.par_iter()
             .filter_map(|v| {
-                train_variant(sweep, v, "local", 1, || bar.inc(1))
+                train_variant(sweep, v, "local", 1, || progress.advance(1))
                     .err()
-                    .map(|e| (v.index, format!("{}: {e:#}", v.label())))
+                    .map(|e| (v.index, format!("{}: {}", v.label(), e.chain())))
             })
             .collect::<Vec<_>>()
     });
-    bar.finish_and_clear();
+    progress.finish();
     Ok(failures)
 }
 
