@@ -43,4 +43,4 @@ impl Progress for Bar {
 }
 
 /// The bar of a sweep's training: episodes trained over all its runs.
-pub const SWEEP_EPISODES: &str = "[{elapsed_precise}] {bar:40} {pos}/{len} episodes of {msg} (eta {eta})";
+pub const SWEEP_EPISODES: &str = "[{elapsed_precise}] {bar:40} {pos}/{len} {msg} (eta {eta})";

@@ -5,11 +5,10 @@
 //! baseline; among the top gaits, the lowest-lift subset becomes the demonstration set for
 //! imitation learning.
 
+use crate::error::{bail, Context, Result};
 use crate::inputs::load_params;
 use crate::output::{ensure_dir, num, write_csv, write_json};
-use crate::error::{bail, Context, Result};
-use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressStyle};
+use crate::progress::Progress;
 use rayon::prelude::*;
 use safeswim_core::demo::{Demonstration, DemonstrationSet};
 use safeswim_core::gait::{GaitSpace, SinusoidalGait, GAIT_PARAMETERS};
@@ -21,7 +20,7 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 
 /// Which lift statistic picks the demonstrations among the top-thrust gaits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum LiftMetric {
     /// Average half-cycle cost |Fz_t + Fz(t − P/2)|: the quantity the constraint bounds.
@@ -32,40 +31,46 @@ pub enum LiftMetric {
     Variance,
 }
 
-/// Options of `safeswim bf-search`.
-#[derive(Debug, Args)]
-pub struct BfSearchArgs {
-    /// Number of gaits drawn by Latin Hypercube Sampling (the paper: over five thousand).
-    #[arg(long, default_value_t = 5000)]
+/// What the search samples, simulates and keeps.
+#[derive(Debug, Clone)]
+pub struct BfSearchOptions {
+    /// Number of gaits drawn by Latin Hypercube Sampling.
     pub samples: usize,
     /// Simulated duration of each gait (s).
-    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
     pub seconds: f64,
     /// Seed of the sampling; gait i also gets sensor-noise seed `seed + i`.
-    #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// How many of the highest-thrust gaits are candidates for the demonstration set.
-    #[arg(long, default_value_t = 50)]
     pub top: usize,
     /// How many of those candidates, lowest lift first, are kept as demonstrations.
-    #[arg(long, default_value_t = 10)]
     pub demos: usize,
     /// The lift statistic that ranks the candidates.
-    #[arg(long, value_enum, default_value_t = LiftMetric::Cost)]
     pub lift_metric: LiftMetric,
-    /// Simulator parameter file (TOML); the embedded default when omitted.
-    #[arg(long)]
+    /// Simulator parameter file; the embedded default when `None`.
     pub params: Option<PathBuf>,
-    /// Play the gaits on the rig this configuration describes, one after another in real time,
-    /// instead of simulating them (each gait is one carriage run; `--seconds` is cut to the tank).
-    #[arg(long, value_name = "FILE")]
+    /// A rig to play the gaits on instead of simulating them.
     pub rig: Option<PathBuf>,
     /// Worker threads (0 = one per core).
-    #[arg(long, default_value_t = 0)]
     pub threads: usize,
     /// Output directory (created if missing).
-    #[arg(long, default_value = "runs/bf-search")]
     pub out: PathBuf,
+}
+
+/// What a search found, beyond the files it wrote.
+#[derive(Debug, Clone)]
+pub struct BfOutcome {
+    /// Gaits simulated (or played) successfully.
+    pub simulated: usize,
+    /// Control steps per gait.
+    pub steps: usize,
+    /// Wall time of the simulations (s).
+    pub wall_seconds: f64,
+    /// The best gait by thrust: the BF baseline.
+    pub best: Evaluated,
+    /// Demonstrations kept.
+    pub demos: usize,
+    /// `bf_summary.json` as written.
+    pub summary: serde_json::Value,
 }
 
 /// One evaluated gait.
@@ -109,7 +114,7 @@ fn spread(mut xs: Vec<f64>) -> Spread {
     Spread { min: xs[0], median, max: xs[n - 1] }
 }
 
-fn check(args: &BfSearchArgs) -> Result<()> {
+fn check(args: &BfSearchOptions) -> Result<()> {
     if args.samples == 0 {
         bail!("--samples must be at least 1");
     }
@@ -125,13 +130,16 @@ fn check(args: &BfSearchArgs) -> Result<()> {
     Ok(())
 }
 
-/// Simulates every gait in parallel with a progress bar; failed runs are logged and dropped.
-pub fn evaluate_all(params: &TowingTankParams, gaits: &[SinusoidalGait], steps: usize, seed: u64) -> Vec<Evaluated> {
-    let bar = ProgressBar::new(gaits.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} gaits ({per_sec}, eta {eta})")
-            .expect("valid template"),
-    );
+/// Simulates every gait in parallel, one `progress` unit each; failed runs are logged and
+/// dropped.
+pub fn evaluate_all(
+    params: &TowingTankParams,
+    gaits: &[SinusoidalGait],
+    steps: usize,
+    seed: u64,
+    progress: &dyn Progress,
+) -> Vec<Evaluated> {
+    progress.start(gaits.len() as u64);
     let results: Vec<Option<Evaluated>> = gaits
         .par_iter()
         .enumerate()
@@ -144,11 +152,11 @@ pub fn evaluate_all(params: &TowingTankParams, gaits: &[SinusoidalGait], steps: 
                     None
                 }
             };
-            bar.inc(1);
+            progress.advance(1);
             out
         })
         .collect();
-    bar.finish_and_clear();
+    progress.finish();
     results.into_iter().flatten().collect()
 }
 
@@ -203,7 +211,7 @@ struct RigSearch {
 /// The search on the rig: gaits in draw order, one carriage run each. A safe stop ends the
 /// search with its error after the gaits already played are kept in `bf_rig_partial.csv`.
 fn evaluate_on_rig(
-    args: &BfSearchArgs,
+    args: &BfSearchOptions,
     rig: &std::path::Path,
     gaits: &[SinusoidalGait],
     steps: usize,
@@ -237,8 +245,9 @@ fn evaluate_on_rig(
     Ok(RigSearch { results, records, rate, max_step })
 }
 
-/// Runs the command.
-pub fn run(args: &BfSearchArgs) -> Result<()> {
+/// Runs the search and writes `bf_ranked.csv`, `bf_gait.json`, `demonstrations.json` and
+/// `bf_summary.json` into `args.out`; `progress` counts simulated gaits.
+pub fn search(args: &BfSearchOptions, progress: &dyn Progress) -> Result<BfOutcome> {
     check(args)?;
     let params = load_params(args.params.as_deref())?;
     let mut rate = params.timing.control_rate_hz as f64;
@@ -262,7 +271,7 @@ pub fn run(args: &BfSearchArgs) -> Result<()> {
             let pool =
                 rayon::ThreadPoolBuilder::new().num_threads(args.threads).build().context("starting worker threads")?;
             tracing::info!(samples = args.samples, steps, threads = pool.current_num_threads(), "brute-force search");
-            pool.install(|| evaluate_all(&params, &gaits, steps, args.seed))
+            pool.install(|| evaluate_all(&params, &gaits, steps, args.seed, progress))
         }
     };
     let steps = (args.seconds * rate).round().max(1.0) as usize;
@@ -328,32 +337,12 @@ pub fn run(args: &BfSearchArgs) -> Result<()> {
     });
     write_json(&args.out.join("bf_summary.json"), &summary)?;
 
-    println!(
-        "simulated {} gaits × {} steps in {:.1} s ({:.0} control steps/s)",
-        results.len(),
+    Ok(BfOutcome {
+        simulated: results.len(),
         steps,
-        elapsed,
-        (results.len() * steps) as f64 / elapsed
-    );
-    println!("{:<16} {:>10} {:>10} {:>10}", "", "min", "median", "max");
-    for (name, key) in
-        [("mean thrust (N)", "mean_thrust"), ("avg cost (N)", "average_cost"), ("lift var (N²)", "lift_variance")]
-    {
-        let s = &summary[key];
-        println!(
-            "{name:<16} {:>10.4} {:>10.4} {:>10.4}",
-            s["min"].as_f64().unwrap_or(f64::NAN),
-            s["median"].as_f64().unwrap_or(f64::NAN),
-            s["max"].as_f64().unwrap_or(f64::NAN)
-        );
-    }
-    let m = &best.metrics;
-    println!(
-        "BF gait (rank 1): thrust {:.4} N, cost {:.4} N, lift var {:.5} N², reward {:.2}",
-        m.mean_thrust, m.average_cost, m.lift_variance, m.episode_reward
-    );
-    println!("  {}", serde_json::to_string(&best.gait)?);
-    println!("demonstrations: {} of the top {} by {:?}", set.demos.len(), args.top, args.lift_metric);
-    println!("wrote {}/{{bf_ranked.csv, bf_gait.json, demonstrations.json, bf_summary.json}}", args.out.display());
-    Ok(())
+        wall_seconds: elapsed,
+        best: *best,
+        demos: set.demos.len(),
+        summary,
+    })
 }

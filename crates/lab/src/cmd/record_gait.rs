@@ -6,10 +6,9 @@
 //! over one period. Either way the primitive is what `safeswim swim` plays on the quadruped.
 
 use crate::cmd::learning::make_env;
+use crate::error::{Context, Result};
 use crate::inputs::{load_params, resolve_gait};
 use crate::run_dir::RunDir;
-use crate::error::{bail, Context, Result};
-use clap::Args;
 use safeswim_core::gait::SinusoidalGait;
 use safeswim_core::primitive::{extract_cycle, GaitPrimitive};
 use safeswim_learn::eval::{eval_env_seed, inference_episode};
@@ -17,24 +16,40 @@ use safeswim_learn::model::ModelSnapshot;
 use safeswim_sim::TowingTankParams;
 use std::path::{Path, PathBuf};
 
-/// Options of `safeswim record-gait`.
-#[derive(Debug, Args)]
-pub struct RecordGaitArgs {
-    /// Run directory of `safeswim train` whose policy is recorded.
-    #[arg(required_unless_present = "gait", conflicts_with = "gait")]
-    pub run_dir: Option<PathBuf>,
-    /// Record a sinusoid instead: a gait file (e.g. `bf_gait.json`) or an inline list.
-    #[arg(long)]
-    pub gait: Option<String>,
-    /// Seed of the recording episode's sensor noise.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Simulator parameters for `--gait` (their joint limits clamp the sinusoid).
-    #[arg(long)]
-    pub params: Option<PathBuf>,
-    /// Output file; `RUN_DIR/gait_primitive.json` or `gait_primitive.json` when omitted.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+/// What to record: a trained run's policy or a sinusoid.
+#[derive(Debug, Clone)]
+pub enum RecordSource {
+    /// The policy of a `train` run directory, with the recording episode's noise seed.
+    Run {
+        /// The run directory.
+        dir: PathBuf,
+        /// Seed of the recording episode's sensor noise.
+        seed: u64,
+    },
+    /// A sinusoid (a gait file or an inline list), clamped by the parameters' joint limits.
+    Sinusoid {
+        /// The gait as the user gave it.
+        gait: String,
+        /// Simulator parameter file; the embedded default when `None`.
+        params: Option<PathBuf>,
+    },
+}
+
+/// Records `source` as a gait primitive and writes it to `out` (default:
+/// `RUN_DIR/gait_primitive.json`, or `gait_primitive.json` for a sinusoid). Returns the
+/// primitive and where it was written.
+pub fn record(source: &RecordSource, out: Option<&Path>) -> Result<(GaitPrimitive, PathBuf)> {
+    let (primitive, default_out) = match source {
+        RecordSource::Run { dir, seed } => (record_run(dir, *seed)?, RunDir::at(dir).primitive()),
+        RecordSource::Sinusoid { gait, params } => {
+            let gait = resolve_gait(gait)?;
+            let params = load_params(params.as_deref())?;
+            (record_sinusoid(&gait, &params, &format!("sinusoid {gait}")), PathBuf::from("gait_primitive.json"))
+        }
+    };
+    let out = out.map_or(default_out, Path::to_path_buf);
+    primitive.save(&out).with_context(|| format!("writing {}", out.display()))?;
+    Ok((primitive, out))
 }
 
 /// Set-points per second of a sampled sinusoid: fine enough that linear playback is within
@@ -65,28 +80,4 @@ pub fn record_sinusoid(gait: &SinusoidalGait, params: &TowingTankParams, source:
         *s = c.to_array();
     }
     p
-}
-
-/// Runs the command.
-pub fn run(args: &RecordGaitArgs) -> Result<()> {
-    let (primitive, default_out) = match (&args.run_dir, &args.gait) {
-        (Some(dir), None) => (record_run(dir, args.seed)?, RunDir::at(dir).primitive()),
-        (None, Some(g)) => {
-            let gait = resolve_gait(g)?;
-            let params = load_params(args.params.as_deref())?;
-            (record_sinusoid(&gait, &params, &format!("sinusoid {gait}")), PathBuf::from("gait_primitive.json"))
-        }
-        _ => bail!("give either a run directory or --gait"),
-    };
-    let out = args.out.clone().unwrap_or(default_out);
-    primitive.save(&out).with_context(|| format!("writing {}", out.display()))?;
-    println!(
-        "cycle of {:.3} s ({} set-points, closure error {:.4} rad) from {}",
-        primitive.period_s,
-        primitive.len(),
-        primitive.closure_error_rad,
-        primitive.source
-    );
-    println!("wrote {}", out.display());
-    Ok(())
 }

@@ -24,17 +24,17 @@ mod settle;
 mod study;
 pub(crate) mod summary;
 
-use crate::cmd::bf_search::{self, BfSearchArgs, LiftMetric};
+use crate::cmd::bf_search::{self, BfSearchOptions, LiftMetric};
 use crate::cmd::eval::cached_evaluation;
-use crate::cmd::imitate::{self, ImitateArgs};
+use crate::cmd::imitate::{self, ImitateOptions};
 use crate::cmd::record_gait::{record_run, record_sinusoid};
 use crate::cmd::robustness;
 use crate::cmd::sweep::manifest::Sweep;
 use crate::cmd::swim::{swim_trials, write_outputs, SwimReport};
-use crate::output::{ensure_dir, write_json};
-use crate::run_dir::RunDir;
 use crate::error::{bail, Context, Result};
-use clap::Args;
+use crate::output::{ensure_dir, write_json};
+use crate::progress::Progress;
+use crate::run_dir::RunDir;
 use profile::Profile;
 use safeswim_core::gait::{SinusoidalGait, GAIT_PARAMETERS};
 use safeswim_core::io::write_atomic;
@@ -47,35 +47,35 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use summary::{GaitEntry, MethodEval, Results};
 
-/// Options of `safeswim reproduce`.
-#[derive(Debug, Args)]
-pub struct ReproduceArgs {
-    /// Embedded profile: `paper` (the paper's protocol: 5000 BF gaits, 8 methods × 3 seeds ×
-    /// 400 episodes, 3 evaluation rollouts, 2 gaits × 3 quadruped trials per method),
-    /// `rigorous` (the same with 10 seeds per method, for confidence intervals that decide) or
-    /// `quick` (every stage, a few minutes).
-    #[arg(long, default_value = "paper")]
-    pub profile: String,
-    /// A custom profile (TOML of the same shape as `crates/lab/profiles/paper.toml`); overrides
-    /// `--profile`.
-    #[arg(long)]
-    pub profile_file: Option<PathBuf>,
-    /// Output directory; `runs/reproduce/<profile>` when omitted. Re-running into the same
-    /// directory skips what is done and resumes what is not.
-    #[arg(long)]
+/// Which profile a reproduction follows.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ProfileChoice {
+    /// An embedded profile: `paper`, `rigorous` or `quick`.
+    Named(String),
+    /// A profile file of the same shape as `crates/lab/profiles/paper.toml`.
+    File(PathBuf),
+}
+
+/// What `safeswim reproduce` and `safeswim.reproduce` take.
+#[derive(Debug, Clone)]
+pub struct ReproduceOptions {
+    /// The profile.
+    pub profile: ProfileChoice,
+    /// Output directory; `runs/reproduce/<profile>` when `None`. A rerun resumes.
     pub out: Option<PathBuf>,
     /// Worker threads for the search and the training runs (0 = one per core).
-    #[arg(long, default_value_t = 0)]
     pub threads: usize,
-    /// Simulator parameter file (e.g. the `calibrated.toml` of `safeswim calibrate`) for every
-    /// stage that builds a simulator: the search, training, evaluation, gait recording and the
-    /// quadruped's limbs. The embedded default when omitted. A copy is kept as `params.toml` in
-    /// the output directory, which then refuses other parameters.
-    #[arg(long)]
+    /// Simulator parameter file for every stage; the embedded default when `None`.
     pub params: Option<PathBuf>,
-    /// Hide progress bars.
-    #[arg(long)]
-    pub no_progress: bool,
+}
+
+/// Where a reproduction wrote its report, and its Table I as text.
+#[derive(Debug, Clone)]
+pub struct ReproduceOutcome {
+    /// The output directory.
+    pub root: PathBuf,
+    /// Table I, as the terminal shows it.
+    pub table_one: String,
 }
 
 /// Wall time of each stage, summed over every invocation that worked on this directory.
@@ -187,23 +187,35 @@ fn stage(n: usize, name: &str) {
 }
 
 /// Stage 1: the search, unless `bf_summary.json` (written last) exists.
-fn stage_bf(p: &Profile, l: &Layout, threads: usize) -> Result<()> {
+fn stage_bf(p: &Profile, l: &Layout, threads: usize, progress: &dyn Progress) -> Result<()> {
     if l.bf().join("bf_summary.json").exists() && l.demos().exists() {
         tracing::info!("brute-force search already done");
         return Ok(());
     }
-    bf_search::run(&BfSearchArgs {
-        samples: p.bf.samples,
-        seconds: p.bf.seconds,
-        seed: p.bf.seed,
-        top: p.bf.top,
-        demos: p.bf.demos,
-        lift_metric: LiftMetric::Cost,
-        params: Some(l.params()),
-        threads,
-        out: l.bf(),
-        rig: None,
-    })
+    progress.message("gaits");
+    let found = bf_search::search(
+        &BfSearchOptions {
+            samples: p.bf.samples,
+            seconds: p.bf.seconds,
+            seed: p.bf.seed,
+            top: p.bf.top,
+            demos: p.bf.demos,
+            lift_metric: LiftMetric::Cost,
+            params: Some(l.params()),
+            threads,
+            out: l.bf(),
+            rig: None,
+        },
+        progress,
+    )?;
+    tracing::info!(
+        simulated = found.simulated,
+        steps = found.steps,
+        seconds = found.wall_seconds,
+        demos = found.demos,
+        "brute-force search done"
+    );
+    Ok(())
 }
 
 /// Stage 2: imitation learning, unless its model exists.
@@ -212,7 +224,10 @@ fn stage_il(p: &Profile, l: &Layout) -> Result<()> {
         tracing::info!("imitation model already there");
         return Ok(());
     }
-    imitate::run(&ImitateArgs { demos: l.demos(), config: None, sets: p.train.sets.clone(), out: l.il() })
+    let report =
+        imitate::run(&ImitateOptions { demos: l.demos(), config: None, sets: p.train.sets.clone(), out: l.il() })?;
+    tracing::info!(demos = report.demos, steps = report.steps, epochs = report.bc_loss.len(), "imitation done");
+    Ok(())
 }
 
 /// Writes the variants' learner configs: the defaults with the second constraint (study) and
@@ -292,10 +307,10 @@ fn training_sweep(p: &Profile, l: &Layout) -> Result<Sweep> {
 
 /// Stage 3: the training sweep on the local backend: finished runs are skipped, unfinished
 /// resumed. The manifest and its variant list are kept in `train/sweep/`.
-fn stage_train(p: &Profile, l: &Layout, pool: &rayon::ThreadPool, show: bool) -> Result<()> {
+fn stage_train(p: &Profile, l: &Layout, pool: &rayon::ThreadPool, progress: &dyn Progress) -> Result<()> {
     write_variant_configs(p, l)?;
     let sweep = training_sweep(p, l)?;
-    let failures = crate::cmd::sweep::task::run_local(&sweep, pool, &crate::progress::Silent)?; // TODO(reproduce→cli): the bar
+    let failures = crate::cmd::sweep::task::run_local(&sweep, pool, progress)?;
     if !failures.is_empty() {
         let lines: Vec<String> = failures.into_iter().map(|(_, e)| e).collect();
         bail!("{} training run(s) failed:\n  {}", lines.len(), lines.join("\n  "));
@@ -355,7 +370,7 @@ fn stage_eval(p: &Profile, l: &Layout, limb: &TowingTankParams, bf_gait: &Sinuso
 
 /// The robustness stage: every run of the grid and of the randomised variant over the embedded
 /// sweep; the result is kept in `robustness/methods.json` and reused when there.
-fn stage_robustness(p: &Profile, l: &Layout, show: bool) -> Result<Option<robust::RobustnessResult>> {
+fn stage_robustness(p: &Profile, l: &Layout, progress: &dyn Progress) -> Result<Option<robust::RobustnessResult>> {
     let Some(r) = &p.robustness else { return Ok(None) };
     let mut spec = robustness::Spec::embedded()?;
     spec.rollouts = r.rollouts;
@@ -371,7 +386,8 @@ fn stage_robustness(p: &Profile, l: &Layout, show: bool) -> Result<Option<robust
                 dirs.extend(p.train.seeds.iter().map(|&s| (l.run(preset, s), preset.name().to_string())));
             }
             dirs.extend(p.train.seeds.iter().map(|&s| (l.randomized_run(s), robust::RANDOMIZED.to_string())));
-            let methods = robustness::sweep_runs(&dirs, &spec, show)?;
+            let _ = progress; // TODO(robustness→cli): hand `progress` to sweep_runs once it takes one
+            let methods = robustness::sweep_runs(&dirs, &spec, false)?;
             ensure_dir(l.robustness().parent().expect("robustness/ has a parent"))?;
             write_json(&l.robustness(), &methods)?;
             methods
@@ -427,7 +443,10 @@ fn stage_gaits(p: &Profile, l: &Layout, methods: &[MethodEval], limb: &TowingTan
                     g
                 }
                 Err(_) => {
-                    match record_run(&l.run(m.method.parse().map_err(|e| crate::error::invalid!("{e}"))?, seed), p.eval.seed) {
+                    match record_run(
+                        &l.run(m.method.parse().map_err(|e| crate::error::invalid!("{e}"))?, seed),
+                        p.eval.seed,
+                    ) {
                         Ok(g) => {
                             g.save(&path)?;
                             g
@@ -549,10 +568,10 @@ fn learner_studies(p: &Profile, l: &Layout, cost_limit: f64) -> Result<LearnerSt
     Ok(studies)
 }
 
-fn resolve_profile(args: &ReproduceArgs) -> Result<Profile> {
-    match &args.profile_file {
-        Some(f) => Profile::load(f),
-        None => Profile::named(&args.profile),
+fn resolve_profile(args: &ReproduceOptions) -> Result<Profile> {
+    match &args.profile {
+        ProfileChoice::File(f) => Profile::load(f),
+        ProfileChoice::Named(name) => Profile::named(name),
     }
 }
 
@@ -616,8 +635,9 @@ fn claim_params(l: &Layout, limb: &TowingTankParams, fresh: bool) -> Result<()> 
     Ok(())
 }
 
-/// Runs the command.
-pub fn run(args: &ReproduceArgs) -> Result<()> {
+/// Runs (or resumes) the reproduction `args` describes; `progress` follows the search and the
+/// training.
+pub fn reproduce(args: &ReproduceOptions, progress: &dyn Progress) -> Result<ReproduceOutcome> {
     let p = resolve_profile(args)?;
     let root = args.out.clone().unwrap_or_else(|| PathBuf::from("runs/reproduce").join(&p.name));
     let limb = crate::inputs::load_params(args.params.as_deref())?;
@@ -636,7 +656,7 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
 
     stage(1, "brute-force search");
     let t = Instant::now();
-    pool.install(|| stage_bf(&p, &l, args.threads))?;
+    pool.install(|| stage_bf(&p, &l, args.threads, progress))?;
     timed("bf-search", t, &mut timings)?;
     let bf_gait = ranked_gait(&l.bf().join("bf_ranked.csv"), 1)?;
 
@@ -647,7 +667,7 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
 
     stage(3, "training");
     let t = Instant::now();
-    stage_train(&p, &l, &pool, !args.no_progress)?;
+    stage_train(&p, &l, &pool, progress)?;
     timed("training", t, &mut timings)?;
 
     stage(4, "evaluation");
@@ -672,7 +692,7 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
     let (cost_limit, eval_every) = (first.cost_limit, first.eval_every);
     let settling = settle_runs(&p, &l, cost_limit)?;
     let study = stage_study(&p, &l, cost_limit)?;
-    let robustness = stage_robustness(&p, &l, !args.no_progress)?;
+    let robustness = stage_robustness(&p, &l, progress)?;
     let cycles = cycles::measure(&p, &l, &methods)?;
     write_json(&l.root.join("cycles.json"), &cycles)?;
     let late = late::late_methods(&methods, p.train.episodes, p.eval.last_evals, |m, s| l.method_run(m, s))?;
@@ -697,8 +717,5 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
     timed("report", t, &mut timings)?;
     let doc = summary::document(&results, &timings, &claims::judged(&results));
     doc.write(&l.root, "report")?;
-    println!("{}", summary::table_one_text(&results));
-    println!("report: {}", l.root.join("report.md").display());
-    println!("        {}", l.root.join("report.html").display());
-    Ok(())
+    Ok(ReproduceOutcome { root: l.root.clone(), table_one: summary::table_one_text(&results) })
 }

@@ -80,7 +80,7 @@ pub fn episode_bar(sweep: &Sweep, show: bool) -> ProgressBar {
 /// episodes already trained, its message the number of runs.
 pub fn start_episodes(sweep: &Sweep, progress: &dyn Progress) {
     progress.start(sweep.variants.iter().map(|v| v.episodes).sum());
-    progress.message(&format!("{} runs", sweep.variants.len()));
+    progress.message(&format!("episodes of {} runs", sweep.variants.len()));
     progress.set_position(episodes_done(sweep));
 }
 
