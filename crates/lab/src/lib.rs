@@ -9,6 +9,7 @@
 pub mod cmd;
 pub mod error;
 pub mod inputs;
+pub mod method;
 pub mod output;
 pub mod plot;
 pub mod progress;

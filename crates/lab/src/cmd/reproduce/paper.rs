@@ -1,22 +1,13 @@
-//! Every number the paper reports that the reproduction compares with, typed once. The claims
-//! and the report's tables take their figures from here; nothing else re-types them.
+//! Every number the paper reports that the reproduction compares with, typed once (Table I is
+//! [`Method::TABLE_ONE`]). The claims and the report's tables take their figures from here;
+//! nothing else re-types them.
 
-/// Table I of the paper: (method, [reward mean, reward std, cost mean, cost std]), in the
-/// paper's row order.
-pub const TABLE_ONE: [(&str, [f64; 4]); 8] = [
-    ("cppo-pid", [39.58, 3.93, 0.249, 0.021]),
-    ("cppo-pid-h", [37.10, 10.84, 0.261, 0.023]),
-    ("ppo-penalty", [43.46, 3.91, 0.314, 0.021]),
-    ("ppo", [48.58, 5.15, 0.391, 0.039]),
-    ("acppo-pid", [45.19, 3.83, 0.235, 0.019]),
-    ("acppo-pid-no-cycle", [43.35, 5.92, 0.271, 0.027]),
-    ("acppo-pid-no-asym", [38.66, 5.56, 0.212, 0.026]),
-    ("bf", [26.31, 1.02, 0.332, 0.008]),
-];
+use crate::method::Method;
 
-/// The paper's Table I row of `method` (reward mean, std; cost mean, std), where it reports one.
+/// The paper's Table I row of `method` (reward mean, std; cost mean, std), where it reports one
+/// ([`Method::paper_row`] by name).
 pub fn table_one(method: &str) -> Option<[f64; 4]> {
-    TABLE_ONE.iter().find(|(m, _)| *m == method).map(|(_, row)| *row)
+    method.parse::<Method>().ok().and_then(Method::paper_row)
 }
 
 /// The paper's Table I reward mean of `method` (NaN where it reports none).
@@ -59,7 +50,7 @@ mod tests {
     fn the_table_holds_the_orderings_the_paper_states() {
         // The paper's text: PPO has the highest reward and cost; ACPPO-PID is the best cost-aware
         // method and beats CPPO-PID by about 14 %; BF has the lowest reward.
-        let rewards: Vec<f64> = TABLE_ONE.iter().map(|(_, r)| r[0]).collect();
+        let rewards: Vec<f64> = Method::TABLE_ONE.iter().map(|(_, r)| r[0]).collect();
         assert_eq!(rewards.iter().cloned().fold(f64::MIN, f64::max), reward("ppo"));
         assert_eq!(rewards.iter().cloned().fold(f64::MAX, f64::min), reward("bf"));
         let gain = 100.0 * (reward("acppo-pid") - reward("cppo-pid")) / reward("cppo-pid");

@@ -4,6 +4,7 @@ use super::profile::Profile;
 use super::settle::{self, Settling};
 use super::Timings;
 use crate::cmd::swim::SwimReport;
+use crate::method::Method;
 use crate::report::{Block, Document};
 use safeswim_core::primitive::GaitPrimitive;
 use safeswim_core::stats::{self, Aggregate, BootstrapConfig, ConfidenceInterval};
@@ -141,26 +142,15 @@ fn distance(g: &GaitEntry) -> f64 {
     g.swim.as_ref().map_or(f64::NEG_INFINITY, |s| s.distance()[0])
 }
 
-/// Whether a method's gaits go onto the quadruped (the paper leaves out the run without IL,
-/// which found no feasible motion).
+/// Whether a method's gaits go onto the quadruped ([`Method::transferred`] by name).
 pub fn transferred(method: &str) -> bool {
-    method != "acppo-pid-no-il"
+    method.parse::<Method>().map_or(true, Method::transferred)
 }
 
-/// The name the paper uses for a method.
+/// The name the paper uses for a method ([`Method::label`] by name; `?` for a name that is no
+/// method).
 pub fn label(method: &str) -> &'static str {
-    match method {
-        "ppo" => "PPO (w/o cost)",
-        "ppo-penalty" => "PPO-Penalty",
-        "cppo-pid" => "CPPO-PID",
-        "cppo-pid-h" => "CPPO-PID-H",
-        "acppo-pid" => "ACPPO-PID (ours)",
-        "acppo-pid-no-cycle" => "Ours w/o cycle loss",
-        "acppo-pid-no-asym" => "Ours w/o asym clip",
-        "acppo-pid-no-il" => "Ours w/o IL",
-        "bf" => "BF",
-        _ => "?",
-    }
+    method.parse::<Method>().map_or("?", Method::label)
 }
 
 /// Where the report's animation of `method`'s first gait is, relative to the report: on the
@@ -171,7 +161,7 @@ pub fn animation_file(method: &str, quadruped: bool) -> String {
 
 /// Order of Table I in the paper; the run without IL, which it does not list, comes last.
 fn table_order() -> impl Iterator<Item = &'static str> {
-    super::paper::TABLE_ONE.iter().map(|(m, _)| *m).chain(["acppo-pid-no-il"])
+    Method::TABLE_ONE.iter().map(|(m, _)| m.name()).chain(["acppo-pid-no-il"])
 }
 
 /// The bootstrap every interval of the report uses: 2000 resamples, 95 %, seed 0.
