@@ -1,8 +1,6 @@
 //! Helpers shared by the binary's integration tests (each test file uses some of them).
 #![allow(dead_code)]
 
-pub mod events;
-
 use std::process::{Command, Output};
 
 /// Runs the `safeswim` binary built for these tests.

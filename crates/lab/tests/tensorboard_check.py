@@ -5,8 +5,8 @@ Not run by `cargo test` (it needs the `tensorboard` package). Usage:
 
     python3 -m venv /tmp/tbvenv && /tmp/tbvenv/bin/pip install tensorboard
     SAFESWIM_TB_OUT=/tmp/tb-fixture CARGO_TARGET_DIR=/work/target-tb \
-        cargo test --release -p safeswim-cli --test tensorboard_format tensorboard_check_fixture
-    /tmp/tbvenv/bin/python crates/cli/tests/tensorboard_check.py /tmp/tb-fixture
+        cargo test --release -p safeswim-lab --test tensorboard_format tensorboard_check_fixture
+    /tmp/tbvenv/bin/python crates/lab/tests/tensorboard_check.py /tmp/tb-fixture
 
 Checks, for run directory DIR:
   1. `EventAccumulator(DIR, size_guidance={"scalars": 0})` (all scalars kept) loads it; the

@@ -1,5 +1,5 @@
 //! An event-file decoder written from the format description alone (bitwise CRC-32C,
-//! TFRecord framing, protobuf wire parser), so that a mistake in `src/tensorboard.rs` is not
+//! TFRecord framing, protobuf wire parser), so that a mistake in `safeswim_lab::tensorboard` is not
 //! repeated by the reader that checks it.
 
 use std::fs;

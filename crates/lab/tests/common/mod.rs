@@ -1,0 +1,4 @@
+//! Helpers of the lab's integration tests.
+#![allow(dead_code)]
+
+pub mod events;
