@@ -12,8 +12,8 @@
 
 use super::profile::Profile;
 use super::Layout;
-use crate::run_dir::RunDir;
 use crate::error::Result;
+use crate::run_dir::RunDir;
 use safeswim_core::cycle::integer_ratio;
 use safeswim_learn::eval::EvalReport;
 use serde::Serialize;

@@ -3,12 +3,12 @@
 
 use super::summary::{label, Results};
 use super::Layout;
+use crate::error::Result;
 use crate::plot::{
     write_band_panels, write_bar_panels, write_panels, write_scatter, BandPanel, BandSeries, BarPanel, BarSeries,
     Panel, Series, PALETTE,
 };
 use crate::run_dir::RunDir;
-use crate::error::Result;
 use safeswim_core::stats::{self, Aggregate, BootstrapConfig};
 use safeswim_learn::preset::Preset;
 

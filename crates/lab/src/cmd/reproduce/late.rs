@@ -8,9 +8,9 @@
 //! feasibility and the towing-tank claims on both, and says which is which.
 
 use super::summary::MethodEval;
+use crate::error::{bail, Result};
 use crate::progress_csv::ProgressLog;
 use crate::run_dir::RunDir;
-use crate::error::{bail, Result};
 use safeswim_learn::eval::{EvalReport, EvalRollout};
 use std::path::Path;
 

@@ -6,8 +6,8 @@
 use super::late::logged_evaluations;
 use super::profile::Profile;
 use super::settle::{self, Settling};
-use crate::run_dir::RunDir;
 use crate::error::Result;
+use crate::run_dir::RunDir;
 use safeswim_learn::eval::{mean_std, EvalReport};
 use safeswim_learn::ppo::update::KL_LARGE;
 use safeswim_learn::preset::Preset;

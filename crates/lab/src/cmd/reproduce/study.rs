@@ -5,9 +5,9 @@
 //! run was trained with.
 
 use super::summary::{interval, seed_summary};
+use crate::error::{Context, Result};
 use crate::report::Block;
 use crate::run_dir::RunDir;
-use crate::error::{Context, Result};
 use safeswim_learn::constraint::{ConstraintConfig, LIFT};
 use safeswim_learn::eval::EvalReport;
 
