@@ -37,9 +37,11 @@ use crate::nets::MaskCache;
 use crate::normalize::ObsNormalizer;
 use crate::pid::PidLagrangian;
 use crate::ppo::loss::upper_bounds;
-use crate::ppo::{ppo_update, EpisodeBatch, Optimizers, UpdateSettings};
+use crate::ppo::{ppo_update, EpisodeBatch, Optimizers, UpdateSettings, UpdateStats};
 use crate::rollout::advantage::AdvantageSettings;
-use crate::rollout::{combine_advantages, constraint_costs, mean_cost, AdvantageInputs, CostModel, RolloutBuffer};
+use crate::rollout::{
+    combine_advantages, constraint_costs, mean_cost, AdvantageInputs, Advantages, CostModel, EpisodeCost, RolloutBuffer,
+};
 use crate::runner::PolicyRunner;
 use burn::module::Module;
 use burn::tensor::{Tensor, TensorData};
@@ -277,16 +279,89 @@ impl Trainer {
     pub fn run_episode<E: Env>(&mut self, env: &mut E) -> Result<EpisodeLog> {
         let spec = env.spec();
         self.check_env(&spec)?;
-        if self.cycle_tracker.accepted.is_none() && spec.phase_clock_hz > 0.0 {
-            // Before its first episode a run expects the gait its phase clock was set to (the
-            // demonstrations' frequency after imitation): a first estimate at a multiple of it
-            // needs the same evidence as any later jump.
-            self.cycle_tracker.accepted = Some(spec.control_rate_hz / spec.phase_clock_hz);
-        }
+        self.expect_phase_clock_cycle(&spec);
         let k = self.episode;
         let t0 = Instant::now();
 
         // 1. Rollout.
+        let randomized = self.rollout(env, &spec, k)?;
+        let t_len = self.buffer.len();
+        let time_rollout_s = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+
+        // 2. Cost.
+        let costs = self.episode_costs()?;
+
+        // 3. λ, one per constraint.
+        let pid = self.update_multipliers(&costs.averages, k)?;
+
+        // 4. Values and old log-probabilities in one pass per network.
+        let old = self.old_pass(k)?;
+
+        // 5. Advantages and update.
+        let update = self.update_policy(old, &costs, &pid.lambdas, k)?;
+
+        // 6. Normaliser, counter, log.
+        self.normalizer.update(&self.buffer.observations);
+        self.episode += 1;
+        let (entropy, policy_std) = self.policy_spread()?;
+        let time_update_s = t1.elapsed().as_secs_f64();
+
+        // 7. Periodic deterministic evaluation.
+        let eval = self.periodic_eval(env, k)?;
+        let constraints = self.constraint_logs(&costs, &pid, &eval.avg_costs);
+        let (cost, stats) = (&costs.lift, &update.stats);
+        Ok(EpisodeLog {
+            episode: k,
+            ep_ret: self.buffer.episode_return(),
+            ep_cost: cost.total(),
+            ep_avg_cost: costs.averages[0], // the lift's, `cost.average()`
+            ep_len: t_len,
+            lagrange_multiplier: pid.lambdas[0],
+            cycle_length: cost.period_steps,
+            raw_cycle_length: cost.raw_period_steps,
+            cycle_confidence: cost.confidence,
+            cycle_closure_rad: cost.closure_error_rad,
+            cycle_frequency_hz: cost.frequency_hz,
+            cycle_detected: cost.detected,
+            pid_error: pid.errors[0],
+            pid_terms: pid.terms[0],
+            eval_ep_ret: eval.ep_ret,
+            eval_ep_cost: eval.ep_cost,
+            eval_ep_avg_cost: eval.ep_avg_cost,
+            eval_cycle_length: eval.cycle_length,
+            loss_pi: stats.loss_actor,
+            loss_step: stats.loss_step,
+            loss_cycle: stats.loss_cycle,
+            loss_reward_critic: stats.loss_vr,
+            loss_cost_critic: stats.loss_vc,
+            clip_fraction: stats.clip_fraction,
+            high_clip_fraction: update.high_clip_fraction,
+            approx_kl: stats.approx_kl,
+            kl_max: stats.kl_max,
+            kl_over_share: stats.kl_over_share,
+            stopped_early: stats.stopped_early,
+            epochs: stats.epochs,
+            entropy,
+            policy_std,
+            grad_norm: stats.grad_norm_actor,
+            actor_lr: update.actor_lr,
+            time_rollout_s,
+            time_update_s,
+            constraints,
+            randomized,
+        })
+    }
+
+    /// Seeds the cycle tracker with the phase clock's period before the first episode, so a jump needs evidence.
+    fn expect_phase_clock_cycle(&mut self, spec: &safeswim_core::EnvSpec) {
+        if self.cycle_tracker.accepted.is_none() && spec.phase_clock_hz > 0.0 {
+            self.cycle_tracker.accepted = Some(spec.control_rate_hz / spec.phase_clock_hz);
+        }
+    }
+
+    /// Stage 1: plays episode `k` with actions `μ + σ·ε` into the buffer; returns what the env randomised.
+    fn rollout<E: Env>(&mut self, env: &mut E, spec: &safeswim_core::EnvSpec, k: u64) -> Result<Vec<(String, f64)>> {
         let mut runner = PolicyRunner::new(&self.agent.policy, self.normalizer.clone(), self.cfg.network.bands())?;
         let std = runner.action_std();
         let env_err = |step, source| LearnError::Env { episode: k, step, source };
@@ -314,21 +389,24 @@ impl Trainer {
         if t_len == 0 {
             return Err(LearnError::EnvSpec("the env ended the episode before its first step".into()));
         }
-        let time_rollout_s = t0.elapsed().as_secs_f64();
-        let t1 = Instant::now();
+        Ok(randomized)
+    }
 
-        // 2. Cost.
-        let cost = self.cost_model.evaluate_tracked(&self.buffer.fz, &self.buffer.commands, &mut self.cycle_tracker);
-        let costs = constraint_costs(&self.constraints, &cost, &self.buffer.efforts).map_err(LearnError::EnvSpec)?;
-        let avg_costs: Vec<f64> = costs.iter().map(|c| mean_cost(c)).collect();
-        let avg_cost = avg_costs[0]; // the lift's, `cost.average()`
+    /// Stage 2: the lift's cost over the tracked cycle, and every constraint's per-step and average cost.
+    fn episode_costs(&mut self) -> Result<EpisodeCosts> {
+        let lift = self.cost_model.evaluate_tracked(&self.buffer.fz, &self.buffer.commands, &mut self.cycle_tracker);
+        let per_step = constraint_costs(&self.constraints, &lift, &self.buffer.efforts).map_err(LearnError::EnvSpec)?;
+        let averages: Vec<f64> = per_step.iter().map(|c| mean_cost(c)).collect();
+        Ok(EpisodeCosts { lift, per_step, averages })
+    }
 
-        // 3. λ, one per constraint.
-        let mut lambdas = Vec::with_capacity(costs.len());
-        let mut pid_errors = Vec::with_capacity(costs.len());
-        let mut pid_terms = Vec::with_capacity(costs.len());
-        for ((pid, c), &avg) in self.pids.iter_mut().zip(&self.constraints).zip(&avg_costs) {
-            let (lambda, error, terms) = match self.cfg.cost_handling {
+    /// Stage 3: each constraint's λ, a PID update in Lagrangian runs and 0 elsewhere or where it cannot bind.
+    fn update_multipliers(&mut self, averages: &[f64], k: u64) -> Result<Multipliers> {
+        let mut lambdas = Vec::with_capacity(averages.len());
+        let mut errors = Vec::with_capacity(averages.len());
+        let mut terms = Vec::with_capacity(averages.len());
+        for ((pid, c), &avg) in self.pids.iter_mut().zip(&self.constraints).zip(averages) {
+            let (lambda, error, contributions) = match self.cfg.cost_handling {
                 _ if !c.is_active() => (0.0, f64::NAN, [f64::NAN; 3]),
                 CostHandling::Lagrangian => {
                     let terms = pid
@@ -339,14 +417,18 @@ impl Trainer {
                 _ => (0.0, avg - c.limit, [f64::NAN; 3]),
             };
             lambdas.push(lambda);
-            pid_errors.push(error);
-            pid_terms.push(terms);
+            errors.push(error);
+            terms.push(contributions);
         }
+        Ok(Multipliers { lambdas, errors, terms })
+    }
 
-        // 4. Values and old log-probabilities in one pass per network.
+    /// Stage 4: old log-probabilities and every critic's values, one pass per network; all must be finite.
+    fn old_pass(&mut self, k: u64) -> Result<OldPass> {
+        let t_len = self.buffer.len();
         let obs_norm = self.normalizer.normalize_all(&self.buffer.observations);
         let actions: Vec<f32> = self.buffer.actions.iter().flat_map(|a| a.iter().map(|&x| x as f32)).collect();
-        let (logp_old, values_r, values_c) = match self.native.as_mut() {
+        let (logp, values_r, values_c) = match self.native.as_mut() {
             Some(engine) => {
                 let pass = engine
                     .evaluate(&self.agent, &obs_norm, &actions, t_len)
@@ -355,49 +437,27 @@ impl Trainer {
             }
             None => self.evaluate_episode(&obs_norm, &actions, t_len)?,
         };
-        if !(logp_old.iter().chain(&values_r).chain(values_c.iter().flatten()).all(|v| v.is_finite())) {
+        if !(logp.iter().chain(&values_r).chain(values_c.iter().flatten()).all(|v| v.is_finite())) {
             return Err(LearnError::NonFinite { what: "log-probability or value", episode: k });
         }
+        Ok(OldPass { observations: obs_norm, actions, logp, values_r, values_c })
+    }
 
-        // 5. Advantages and update.
-        let adv = combine_advantages(
-            AdvantageInputs {
-                rewards: &self.buffer.rewards,
-                costs: &costs,
-                values_r: &values_r,
-                values_c: &values_c,
-                terminated: self.buffer.terminated,
-            },
-            AdvantageSettings {
-                cost_handling: self.cfg.cost_handling,
-                penalty_coef: self.cfg.penalty_coef,
-                gamma: self.cfg.gamma,
-                gae_lambda: self.cfg.gae_lambda,
-                sum_norm: self.cfg.sum_norm,
-            },
-            &lambdas,
-        );
-        let (cond_r, cond_c) = match self.cfg.asym_condition {
-            AsymCondition::Raw => (&adv.reward_raw, &adv.cost_raw),
-            AsymCondition::Normalized => (&adv.reward_norm, &adv.cost_norm),
-        };
-        // The clip widens only where no constraint that can bind is harmed.
-        let cond_c: Vec<&[f64]> =
-            cond_c.iter().zip(&self.constraints).filter(|(_, c)| c.is_active()).map(|(a, _)| &a[..]).collect();
-        let c = &self.cfg;
-        let upper = upper_bounds(c.step_clip, c.clip_eps, c.clip_eps_hi, k, c.ep_warm, cond_r, &cond_c);
-        let high = upper.iter().filter(|&&u| u > 1.0 + c.clip_eps).count() as f64 / t_len as f64;
+    /// Stage 5: advantages, clip bounds and the PPO update of episode `k`, which replaces the agent.
+    fn update_policy(&mut self, old: OldPass, costs: &EpisodeCosts, lambdas: &[f64], k: u64) -> Result<PolicyUpdate> {
+        let adv = self.advantages(&costs.per_step, &old, lambdas);
+        let (upper, high_clip_fraction) = self.clip_bounds(&adv, k);
         let batch = EpisodeBatch {
-            observations: obs_norm,
-            actions,
-            logp_old,
+            observations: old.observations,
+            actions: old.actions,
+            logp_old: old.logp,
             advantages: adv.actor,
             upper,
             returns_r: adv.returns_r,
             returns_c: adv.returns_c,
-            period: cost.period_steps,
+            period: costs.lift.period_steps,
         };
-        let settings = UpdateSettings::at_episode(c, k);
+        let settings = UpdateSettings::at_episode(&self.cfg, k);
         // A module clone shares its tensors: this costs nothing.
         let agent = self.agent.clone();
         let (agent, stats) = match self.native.as_mut() {
@@ -411,20 +471,56 @@ impl Trainer {
         if !(stats.loss_actor.is_finite() && stats.loss_vr.is_finite() && stats.loss_vc.is_finite()) {
             return Err(LearnError::NonFinite { what: "loss", episode: k });
         }
+        Ok(PolicyUpdate { stats, high_clip_fraction, actor_lr: settings.actor_lr })
+    }
 
-        // 6. Normaliser, counter, log.
-        self.normalizer.update(&self.buffer.observations);
-        self.episode += 1;
+    /// The actor's and the clip's advantages and the critics' targets, under the run's cost handling.
+    fn advantages(&self, costs: &[Vec<f64>], old: &OldPass, lambdas: &[f64]) -> Advantages {
+        combine_advantages(
+            AdvantageInputs {
+                rewards: &self.buffer.rewards,
+                costs,
+                values_r: &old.values_r,
+                values_c: &old.values_c,
+                terminated: self.buffer.terminated,
+            },
+            AdvantageSettings {
+                cost_handling: self.cfg.cost_handling,
+                penalty_coef: self.cfg.penalty_coef,
+                gamma: self.cfg.gamma,
+                gae_lambda: self.cfg.gae_lambda,
+                sum_norm: self.cfg.sum_norm,
+            },
+            lambdas,
+        )
+    }
+
+    /// Each step's upper ratio bound at episode `k`, and the share of steps above `1 + ε`.
+    fn clip_bounds(&self, adv: &Advantages, k: u64) -> (Vec<f64>, f64) {
+        let (cond_r, cond_c) = match self.cfg.asym_condition {
+            AsymCondition::Raw => (&adv.reward_raw, &adv.cost_raw),
+            AsymCondition::Normalized => (&adv.reward_norm, &adv.cost_norm),
+        };
+        // The clip widens only where no constraint that can bind is harmed.
+        let cond_c: Vec<&[f64]> =
+            cond_c.iter().zip(&self.constraints).filter(|(_, c)| c.is_active()).map(|(a, _)| &a[..]).collect();
+        let c = &self.cfg;
+        let upper = upper_bounds(c.step_clip, c.clip_eps, c.clip_eps_hi, k, c.ep_warm, cond_r, &cond_c);
+        let high = upper.iter().filter(|&&u| u > 1.0 + c.clip_eps).count() as f64 / self.buffer.len() as f64;
+        (upper, high)
+    }
+
+    /// The policy's entropy and mean action std, from its log-std.
+    fn policy_spread(&self) -> Result<(f64, f64)> {
         let log_std = read_f32(self.agent.policy.log_std.val(), "the policy's log-std")?;
         let entropy = log_std.iter().map(|&l| l as f64 + 0.5 * (crate::nets::policy::LN_2PI + 1.0)).sum();
         let policy_std = log_std.iter().map(|&l| (l as f64).exp()).sum::<f64>() / log_std.len().max(1) as f64;
-        let time_update_s = t1.elapsed().as_secs_f64();
+        Ok((entropy, policy_std))
+    }
 
-        // 7. Periodic deterministic evaluation.
-        let (eval_ep_ret, eval_ep_cost, eval_ep_avg_cost, eval_cycle_length, eval_avg_costs) = if self.cfg.eval_every
-            > 0
-            && self.episode.is_multiple_of(self.cfg.eval_every)
-        {
+    /// Stage 7: every `eval_every` episodes, a mean-action episode on its own env seed; NaN otherwise.
+    fn periodic_eval<E: Env>(&mut self, env: &mut E, k: u64) -> Result<PeriodicEval> {
+        if self.cfg.eval_every > 0 && self.episode.is_multiple_of(self.cfg.eval_every) {
             let mut runner = PolicyRunner::new(&self.agent.policy, self.normalizer.clone(), self.cfg.network.bands())?;
             let trace =
                 inference_episode(&mut runner, env, periodic_eval_env_seed(self.cfg.seed, k)).map_err(|e| match e {
@@ -434,65 +530,41 @@ impl Trainer {
             let c = self.cost_model.evaluate(&trace.fz, &trace.commands);
             let all = constraint_costs(&self.constraints, &c, &trace.efforts).map_err(LearnError::EnvSpec)?;
             let averages: Vec<f64> = all.iter().map(|c| mean_cost(c)).collect();
-            (trace.episode_reward, c.total(), averages[0], c.period_steps as f64, averages)
+            Ok(PeriodicEval {
+                ep_ret: trace.episode_reward,
+                ep_cost: c.total(),
+                ep_avg_cost: averages[0],
+                cycle_length: c.period_steps as f64,
+                avg_costs: averages,
+            })
         } else {
-            (f64::NAN, f64::NAN, f64::NAN, f64::NAN, vec![f64::NAN; self.constraints.len()])
-        };
-        let constraints = if self.constraints.len() > 1 {
+            Ok(PeriodicEval {
+                ep_ret: f64::NAN,
+                ep_cost: f64::NAN,
+                ep_avg_cost: f64::NAN,
+                cycle_length: f64::NAN,
+                avg_costs: vec![f64::NAN; self.constraints.len()],
+            })
+        }
+    }
+
+    /// One log entry per constraint, when the run has more than the lift.
+    fn constraint_logs(&self, costs: &EpisodeCosts, pid: &Multipliers, eval_avg_costs: &[f64]) -> Vec<ConstraintLog> {
+        if self.constraints.len() > 1 {
             (0..self.constraints.len())
                 .map(|i| ConstraintLog {
                     name: self.constraints[i].name.clone(),
-                    ep_cost: costs[i].iter().sum(),
-                    ep_avg_cost: avg_costs[i],
-                    lagrange_multiplier: lambdas[i],
-                    pid_error: pid_errors[i],
-                    pid_terms: pid_terms[i],
+                    ep_cost: costs.per_step[i].iter().sum(),
+                    ep_avg_cost: costs.averages[i],
+                    lagrange_multiplier: pid.lambdas[i],
+                    pid_error: pid.errors[i],
+                    pid_terms: pid.terms[i],
                     eval_ep_avg_cost: eval_avg_costs[i],
                 })
                 .collect()
         } else {
             Vec::new()
-        };
-        Ok(EpisodeLog {
-            episode: k,
-            ep_ret: self.buffer.episode_return(),
-            ep_cost: cost.total(),
-            ep_avg_cost: avg_cost,
-            ep_len: t_len,
-            lagrange_multiplier: lambdas[0],
-            cycle_length: cost.period_steps,
-            raw_cycle_length: cost.raw_period_steps,
-            cycle_confidence: cost.confidence,
-            cycle_closure_rad: cost.closure_error_rad,
-            cycle_frequency_hz: cost.frequency_hz,
-            cycle_detected: cost.detected,
-            pid_error: pid_errors[0],
-            pid_terms: pid_terms[0],
-            eval_ep_ret,
-            eval_ep_cost,
-            eval_ep_avg_cost,
-            eval_cycle_length,
-            loss_pi: stats.loss_actor,
-            loss_step: stats.loss_step,
-            loss_cycle: stats.loss_cycle,
-            loss_reward_critic: stats.loss_vr,
-            loss_cost_critic: stats.loss_vc,
-            clip_fraction: stats.clip_fraction,
-            high_clip_fraction: high,
-            approx_kl: stats.approx_kl,
-            kl_max: stats.kl_max,
-            kl_over_share: stats.kl_over_share,
-            stopped_early: stats.stopped_early,
-            epochs: stats.epochs,
-            entropy,
-            policy_std,
-            grad_norm: stats.grad_norm_actor,
-            actor_lr: settings.actor_lr,
-            time_rollout_s,
-            time_update_s,
-            constraints,
-            randomized,
-        })
+        }
     }
 
     /// `log π(a_t | window_t)` for `t < T` and every critic's values for `t ≤ T`, from one pass
@@ -560,4 +632,56 @@ fn select_engine(cfg: &PpoConfig, agent: &Agent) -> Result<Option<NativeEngine>>
             Ok(None)
         }
     }
+}
+
+/// Every constraint's costs of one episode, lift first.
+struct EpisodeCosts {
+    /// The lift's half-cycle cost and the cycle it was computed over.
+    lift: EpisodeCost,
+    /// Each constraint's cost per step.
+    per_step: Vec<Vec<f64>>,
+    /// Each constraint's average cost per step.
+    averages: Vec<f64>,
+}
+
+/// The λ stage's outcome, one entry per constraint.
+struct Multipliers {
+    lambdas: Vec<f64>,
+    /// The PID's error (NaN for a constraint that cannot bind).
+    errors: Vec<f64>,
+    /// The PID's P, I and D contributions (NaN where no PID runs).
+    terms: Vec<[f64; 3]>,
+}
+
+/// One episode in the networks' terms, and the pre-update networks' pass over it.
+struct OldPass {
+    /// Normalised observations, row-major `(T + 1) × OBS_DIM`.
+    observations: Vec<f32>,
+    /// Sampled actions, row-major `T × ACT_DIM`.
+    actions: Vec<f32>,
+    /// `log π_old(a_t | window_t)` for `t < T`.
+    logp: Vec<f64>,
+    /// Reward critic values for `t ≤ T`.
+    values_r: Vec<f64>,
+    /// Each cost critic's values for `t ≤ T`.
+    values_c: Vec<Vec<f64>>,
+}
+
+/// What one PPO update reports.
+struct PolicyUpdate {
+    stats: UpdateStats,
+    /// Share of steps whose upper clip bound was widened.
+    high_clip_fraction: f64,
+    /// The actor's learning rate of the update.
+    actor_lr: f64,
+}
+
+/// The periodic mean-action evaluation after an episode; NaN where none ran.
+struct PeriodicEval {
+    ep_ret: f64,
+    ep_cost: f64,
+    ep_avg_cost: f64,
+    cycle_length: f64,
+    /// Each constraint's average cost.
+    avg_costs: Vec<f64>,
 }
