@@ -607,6 +607,60 @@ pub fn calibrate(
     cfg: &CalibrationConfig,
     progress: &(dyn Fn(Stage, usize, usize) + Sync),
 ) -> Result<Calibration, CalibrationError> {
+    let knobs = resolve_knobs(base, cfg)?;
+    let (train, validation) = split(episodes, base, cfg)?;
+    let rate = base.timing.control_rate_hz as f64;
+    let warmup = cfg.warmup_steps(rate);
+    let scale = channel_scales(&train, warmup);
+    let problem = Problem { base, knobs: &knobs, scale, warmup };
+    let mut fit = Fit::start(&problem, &train, progress)?;
+
+    // Stage 1: least squares on the linear knobs and the bias.
+    let cost_ls = fit.least_squares()?;
+
+    // Stage 2: CMA-ES over all knobs, in range units, from the least-squares point.
+    let cost_cmaes = fit.cmaes(cfg, cost_ls)?;
+
+    // Stage 3: damped Gauss–Newton polish over every knob and the bias.
+    let cost = fit.polish(cost_cmaes)?;
+
+    // Uncertainty at the final point: central differences, then the bootstrap.
+    let spread = fit.uncertainty(cfg)?;
+    let mut problems = Vec::new();
+    if spread.covariance.is_none() {
+        problems.push("the parameters' effects on the logs are not independent (singular Gauss–Newton Hessian)".into());
+    }
+    let Fit { u, bias, base_cost, base_bias, evaluations, .. } = fit;
+    let values: Vec<f64> = knobs.iter().zip(&u).map(|(k, &x)| k.at(x)).collect();
+    let fitted = fitted_knobs(&knobs, &u, &values, &spread);
+    let warnings = knob_warnings(&fitted);
+    let fitted_bias = fitted_biases(bias, knobs.len(), &spread);
+
+    let calibrated = knob::apply(base, &knobs, &values)?;
+    let channels = channel_fits(&problem, &calibrated, &train, &validation, base_bias, bias)?;
+    if let Some(why) = unexplained(&channels) {
+        problems.insert(0, why);
+    }
+    let check = if validation.is_empty() { &train } else { &validation };
+    let trace = episode_trace(base, &calibrated, check[0], rate, base_bias, bias)?;
+    Ok(Calibration {
+        knobs: fitted,
+        bias: fitted_bias,
+        channels,
+        cost: StageCosts { base: base_cost, least_squares: cost_ls, cmaes: cost_cmaes, polish: cost },
+        evaluations,
+        train: episode_uses(&train),
+        validation: episode_uses(&validation),
+        identifiable: problems.is_empty(),
+        problems,
+        warnings,
+        params: calibrated,
+        trace,
+    })
+}
+
+/// The knobs `cfg.keys` names (the defaults when none), each at most once.
+fn resolve_knobs(base: &TowingTankParams, cfg: &CalibrationConfig) -> Result<Vec<Knob>, CalibrationError> {
     let keys = if cfg.keys.is_empty() { knob::default_keys(base) } else { cfg.keys.clone() };
     let mut knobs: Vec<Knob> = Vec::new();
     for k in &keys {
@@ -615,171 +669,232 @@ pub fn calibrate(
         }
         knobs.push(Knob::resolve(k, base)?);
     }
-    let (train, validation) = split(episodes, base, cfg)?;
-    let rate = base.timing.control_rate_hz as f64;
-    let warmup = cfg.warmup_steps(rate);
+    Ok(knobs)
+}
 
-    // Each channel's spread over the training logs scales its residuals.
+/// Each channel's spread over the training logs after the warm-up, which scales its residuals.
+fn channel_scales(train: &[&Episode], warmup: usize) -> [f64; N_CHANNELS] {
     let mut scale = [0.0; N_CHANNELS];
-    {
-        let (mut s, mut s2, mut n) = ([0.0; N_CHANNELS], [0.0; N_CHANNELS], 0.0);
-        for e in &train {
-            for m in e.measured.iter().skip(warmup).flatten() {
-                for c in 0..N_CHANNELS {
-                    s[c] += m[c];
-                    s2[c] += m[c] * m[c];
+    let (mut s, mut s2, mut n) = ([0.0; N_CHANNELS], [0.0; N_CHANNELS], 0.0);
+    for e in train {
+        for m in e.measured.iter().skip(warmup).flatten() {
+            for c in 0..N_CHANNELS {
+                s[c] += m[c];
+                s2[c] += m[c] * m[c];
+            }
+            n += 1.0;
+        }
+    }
+    // Floors: a channel that never moves still needs a finite weight.
+    let floor = [1e-3, 1e-3, 1e-3, 1e-3, 1e-5];
+    for c in 0..N_CHANNELS {
+        scale[c] = ((s2[c] - s[c] * s[c] / n) / n).max(0.0).sqrt().max(floor[c]);
+    }
+    scale
+}
+
+/// Gauss–Newton passes of the polish (the uncertainty's Jacobian is one more progress step).
+const POLISH_PASSES: usize = 3;
+
+/// The staged fit on the training episodes: the point reached, its bias and the replays spent.
+struct Fit<'a> {
+    problem: &'a Problem<'a>,
+    train: &'a [&'a Episode],
+    progress: &'a (dyn Fn(Stage, usize, usize) + Sync),
+    /// Knob positions in range units.
+    u: Vec<f64>,
+    bias: [f64; 3],
+    /// The cost and bias of the base parameters.
+    base_cost: f64,
+    base_bias: [f64; 3],
+    /// Replays of the training set spent.
+    evaluations: usize,
+}
+
+/// The spread of the fitted knobs and bias: Gauss–Newton covariance and bootstrap draws.
+struct Uncertainty {
+    /// `s²(JᵀJ)⁻¹` over knobs (range units) then bias; `None` when `JᵀJ` is singular.
+    covariance: Option<DMatrix<f64>>,
+    /// Sorted bootstrap draws of each knob (range units), then of each bias channel.
+    draws: Vec<Vec<f64>>,
+}
+
+impl Uncertainty {
+    /// Gauss–Newton standard error of entry `i` (infinite without a covariance).
+    fn se(&self, i: usize) -> f64 {
+        self.covariance.as_ref().map_or(f64::INFINITY, |c| c[(i, i)].max(0.0).sqrt())
+    }
+
+    /// Bootstrap 95 % interval of entry `i` (NaN without draws).
+    fn ci(&self, i: usize) -> [f64; 2] {
+        match self.draws[i].as_slice() {
+            [] => [f64::NAN; 2],
+            d => [quantile_sorted(d, 0.025), quantile_sorted(d, 0.975)],
+        }
+    }
+}
+
+impl<'a> Fit<'a> {
+    /// Starts at the base parameters (clamped into range), with their cost and bias.
+    fn start(
+        problem: &'a Problem<'a>,
+        train: &'a [&'a Episode],
+        progress: &'a (dyn Fn(Stage, usize, usize) + Sync),
+    ) -> Result<Self, CalibrationError> {
+        let u: Vec<f64> = problem.knobs.iter().map(|k| k.position(k.base).clamp(0.0, 1.0)).collect();
+        let (base_cost, base_bias) = problem.cost(&u, train)?;
+        Ok(Fit { problem, train, progress, u, bias: base_bias, base_cost, base_bias, evaluations: 1 })
+    }
+
+    /// Stage 1: two Gauss–Newton passes on the linear knobs and the bias, each kept if it helps; returns the cost.
+    fn least_squares(&mut self) -> Result<f64, CalibrationError> {
+        let (problem, train, progress) = (self.problem, self.train, self.progress);
+        let linear: Vec<usize> = (0..problem.knobs.len()).filter(|&i| problem.knobs[i].linear).collect();
+        let mut cost_ls = self.base_cost;
+        if !linear.is_empty() {
+            for pass in 0..2 {
+                progress(Stage::LeastSquares, pass, 2);
+                let Linearised { jac, res, evals: n } = problem.jacobian(&self.u, self.bias, &linear, train, false)?;
+                self.evaluations += n;
+                let (h, g) = normal_equations(&jac, &res, 0..train.len());
+                let Some(step) = gauss_newton_step(&h, &g, 1e-9) else { break };
+                let mut trial = self.u.clone();
+                for (col, &k) in linear.iter().enumerate() {
+                    trial[k] = (self.u[k] + step[col]).clamp(0.0, 1.0);
                 }
-                n += 1.0;
+                let (c, b) = problem.cost(&trial, train)?;
+                self.evaluations += 1;
+                if c < cost_ls {
+                    self.u = trial;
+                    cost_ls = c;
+                    self.bias = b;
+                }
             }
         }
-        // Floors: a channel that never moves still needs a finite weight.
-        let floor = [1e-3, 1e-3, 1e-3, 1e-3, 1e-5];
-        for c in 0..N_CHANNELS {
-            scale[c] = ((s2[c] - s[c] * s[c] / n) / n).max(0.0).sqrt().max(floor[c]);
-        }
+        progress(Stage::LeastSquares, 2, 2);
+        Ok(cost_ls)
     }
-    let problem = Problem { base, knobs: &knobs, scale, warmup };
-    let p = knobs.len();
-    let mut u: Vec<f64> = knobs.iter().map(|k| k.position(k.base).clamp(0.0, 1.0)).collect();
-    let mut evaluations = 0usize;
-    let (base_cost, base_bias) = problem.cost(&u, &train)?;
-    evaluations += 1;
 
-    // Stage 1: least squares on the linear knobs and the bias.
-    let linear: Vec<usize> = (0..p).filter(|&i| knobs[i].linear).collect();
-    let mut bias = base_bias;
-    let mut cost_ls = base_cost;
-    if !linear.is_empty() {
-        for pass in 0..2 {
-            progress(Stage::LeastSquares, pass, 2);
-            let Linearised { jac, res, evals: n } = problem.jacobian(&u, bias, &linear, &train, false)?;
-            evaluations += n;
+    /// Stage 2: CMA-ES over every knob from the current point, moving to the best point found; returns its cost.
+    fn cmaes(&mut self, cfg: &CalibrationConfig, cost_ls: f64) -> Result<f64, CalibrationError> {
+        let (problem, train, progress) = (self.problem, self.train, self.progress);
+        let failed = 1e6 * (1.0 + self.base_cost);
+        let objective = |x: &cmaes::DVector<f64>| -> f64 {
+            let clamped: Vec<f64> = x.iter().map(|v| v.clamp(0.0, 1.0)).collect();
+            let outside: f64 = x.iter().zip(&clamped).map(|(a, b)| (a - b).powi(2)).sum();
+            match problem.cost(&clamped, train) {
+                Ok((c, _)) => c * (1.0 + 1e3 * outside),
+                Err(_) => failed,
+            }
+        };
+        let mut state = cmaes::CMAESOptions::new(self.u.clone(), 0.1)
+            .seed(cfg.seed)
+            .max_function_evals(cfg.max_evaluations.max(1))
+            .tol_fun(1e-12)
+            .build(objective)
+            .map_err(|e| CalibrationError::Input(format!("CMA-ES options: {e:?}")))?;
+        let mut best_u = self.u.clone();
+        let mut best_cost = cost_ls;
+        loop {
+            let done = state.next();
+            progress(Stage::Cmaes, state.function_evals().min(cfg.max_evaluations), cfg.max_evaluations);
+            if let Some(ind) = state.overall_best_individual() {
+                if ind.value < best_cost {
+                    best_cost = ind.value;
+                    best_u = ind.point.iter().map(|v| v.clamp(0.0, 1.0)).collect();
+                }
+            }
+            if done.is_some() {
+                break;
+            }
+        }
+        self.evaluations += state.function_evals();
+        drop(state);
+        let (cost_cmaes, b) = problem.cost(&best_u, train)?;
+        self.evaluations += 1;
+        self.u = best_u;
+        self.bias = b;
+        Ok(cost_cmaes)
+    }
+
+    /// Stage 3: damped Gauss–Newton passes over every knob and the bias from cost `cost`; returns the cost reached.
+    fn polish(&mut self, mut cost: f64) -> Result<f64, CalibrationError> {
+        let (problem, train, progress) = (self.problem, self.train, self.progress);
+        let p = problem.knobs.len();
+        let all: Vec<usize> = (0..p).collect();
+        let mut damping = 1e-3;
+        for pass in 0..POLISH_PASSES {
+            progress(Stage::Polish, pass, POLISH_PASSES + 1);
+            let Linearised { jac, res, evals: n } = problem.jacobian(&self.u, self.bias, &all, train, false)?;
+            self.evaluations += n;
             let (h, g) = normal_equations(&jac, &res, 0..train.len());
-            let Some(step) = gauss_newton_step(&h, &g, 1e-9) else { break };
-            let mut trial = u.clone();
-            for (col, &k) in linear.iter().enumerate() {
-                trial[k] = (u[k] + step[col]).clamp(0.0, 1.0);
-            }
-            let (c, b) = problem.cost(&trial, &train)?;
-            evaluations += 1;
-            if c < cost_ls {
-                u = trial;
-                cost_ls = c;
-                bias = b;
-            }
-        }
-    }
-    progress(Stage::LeastSquares, 2, 2);
-
-    // Stage 2: CMA-ES over all knobs, in range units, from the least-squares point.
-    let failed = 1e6 * (1.0 + base_cost);
-    let objective = |x: &cmaes::DVector<f64>| -> f64 {
-        let clamped: Vec<f64> = x.iter().map(|v| v.clamp(0.0, 1.0)).collect();
-        let outside: f64 = x.iter().zip(&clamped).map(|(a, b)| (a - b).powi(2)).sum();
-        match problem.cost(&clamped, &train) {
-            Ok((c, _)) => c * (1.0 + 1e3 * outside),
-            Err(_) => failed,
-        }
-    };
-    let mut state = cmaes::CMAESOptions::new(u.clone(), 0.1)
-        .seed(cfg.seed)
-        .max_function_evals(cfg.max_evaluations.max(1))
-        .tol_fun(1e-12)
-        .build(objective)
-        .map_err(|e| CalibrationError::Input(format!("CMA-ES options: {e:?}")))?;
-    let mut best_u = u.clone();
-    let mut best_cost = cost_ls;
-    loop {
-        let done = state.next();
-        progress(Stage::Cmaes, state.function_evals().min(cfg.max_evaluations), cfg.max_evaluations);
-        if let Some(ind) = state.overall_best_individual() {
-            if ind.value < best_cost {
-                best_cost = ind.value;
-                best_u = ind.point.iter().map(|v| v.clamp(0.0, 1.0)).collect();
+            let Some(step) = gauss_newton_step(&h, &g, damping) else { break };
+            let trial: Vec<f64> = (0..p).map(|k| (self.u[k] + step[k]).clamp(0.0, 1.0)).collect();
+            let (c, b) = problem.cost(&trial, train)?;
+            self.evaluations += 1;
+            if c < cost {
+                self.u = trial;
+                cost = c;
+                self.bias = b;
+                damping *= 0.1;
+            } else {
+                damping *= 10.0;
             }
         }
-        if done.is_some() {
-            break;
-        }
-    }
-    evaluations += state.function_evals();
-    drop(state);
-    let (cost_cmaes, b) = problem.cost(&best_u, &train)?;
-    evaluations += 1;
-    u = best_u;
-    bias = b;
-
-    // Stage 3: damped Gauss–Newton polish over every knob and the bias.
-    let all: Vec<usize> = (0..p).collect();
-    let mut cost = cost_cmaes;
-    let mut damping = 1e-3;
-    let polish_passes = 3;
-    for pass in 0..polish_passes {
-        progress(Stage::Polish, pass, polish_passes + 1);
-        let Linearised { jac, res, evals: n } = problem.jacobian(&u, bias, &all, &train, false)?;
-        evaluations += n;
-        let (h, g) = normal_equations(&jac, &res, 0..train.len());
-        let Some(step) = gauss_newton_step(&h, &g, damping) else { break };
-        let trial: Vec<f64> = (0..p).map(|k| (u[k] + step[k]).clamp(0.0, 1.0)).collect();
-        let (c, b) = problem.cost(&trial, &train)?;
-        evaluations += 1;
-        if c < cost {
-            u = trial;
-            cost = c;
-            bias = b;
-            damping *= 0.1;
-        } else {
-            damping *= 10.0;
-        }
+        Ok(cost)
     }
 
-    // Uncertainty at the final point: central differences.
-    progress(Stage::Polish, polish_passes, polish_passes + 1);
-    let Linearised { jac, res, evals: n } = problem.jacobian(&u, bias, &all, &train, true)?;
-    evaluations += n;
-    progress(Stage::Polish, polish_passes + 1, polish_passes + 1);
-    let (h, _) = normal_equations(&jac, &res, 0..train.len());
-    let rss: f64 = res.iter().flatten().map(|r| r * r).sum();
-    let n_res: usize = res.iter().map(Vec::len).sum();
-    let dof = n_res.saturating_sub(p + 3).max(1) as f64;
-    let mut problems = Vec::new();
-    let svd = h.clone().svd(false, false);
-    let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
-    let covariance = if smin > 1e-12 * smax { h.clone().try_inverse().map(|inv| inv * (rss / dof)) } else { None };
-    if covariance.is_none() {
-        problems.push("the parameters' effects on the logs are not independent (singular Gauss–Newton Hessian)".into());
+    /// The Gauss–Newton covariance at the final point (central differences) and the bootstrap draws.
+    fn uncertainty(&mut self, cfg: &CalibrationConfig) -> Result<Uncertainty, CalibrationError> {
+        let (problem, train, progress) = (self.problem, self.train, self.progress);
+        let p = problem.knobs.len();
+        let all: Vec<usize> = (0..p).collect();
+        progress(Stage::Polish, POLISH_PASSES, POLISH_PASSES + 1);
+        let Linearised { jac, res, evals: n } = problem.jacobian(&self.u, self.bias, &all, train, true)?;
+        self.evaluations += n;
+        progress(Stage::Polish, POLISH_PASSES + 1, POLISH_PASSES + 1);
+        let (h, _) = normal_equations(&jac, &res, 0..train.len());
+        let rss: f64 = res.iter().flatten().map(|r| r * r).sum();
+        let n_res: usize = res.iter().map(Vec::len).sum();
+        let dof = n_res.saturating_sub(p + 3).max(1) as f64;
+        let svd = h.clone().svd(false, false);
+        let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
+        let covariance = if smin > 1e-12 * smax { h.clone().try_inverse().map(|inv| inv * (rss / dof)) } else { None };
+        let draws = self.bootstrap(cfg, &jac, &res);
+        Ok(Uncertainty { covariance, draws })
     }
-    let se = |i: usize| covariance.as_ref().map_or(f64::INFINITY, |c| c[(i, i)].max(0.0).sqrt());
 
-    // Bootstrap over training episodes: one linearised Gauss–Newton step per resample.
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5eed_b007);
-    let mut draws: Vec<Vec<f64>> = vec![Vec::new(); p + 3];
-    for _ in 0..cfg.bootstrap {
-        let pick: Vec<usize> = (0..train.len()).map(|_| rng.random_range(0..train.len())).collect();
-        let (hb, gb) = normal_equations(&jac, &res, pick.into_iter());
-        if let Some(step) = gauss_newton_step(&hb, &gb, 1e-9) {
-            for i in 0..p {
-                draws[i].push((u[i] + step[i]).clamp(0.0, 1.0));
-            }
-            for b in 0..3 {
-                draws[p + b].push(bias[b] + step[p + b]);
+    /// Bootstrap over training episodes: one linearised Gauss–Newton step per resample; each entry's draws sorted.
+    fn bootstrap(&self, cfg: &CalibrationConfig, jac: &[DMatrix<f64>], res: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        let (p, n_train) = (self.problem.knobs.len(), self.train.len());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5eed_b007);
+        let mut draws: Vec<Vec<f64>> = vec![Vec::new(); p + 3];
+        for _ in 0..cfg.bootstrap {
+            let pick: Vec<usize> = (0..n_train).map(|_| rng.random_range(0..n_train)).collect();
+            let (hb, gb) = normal_equations(jac, res, pick.into_iter());
+            if let Some(step) = gauss_newton_step(&hb, &gb, 1e-9) {
+                for i in 0..p {
+                    draws[i].push((self.u[i] + step[i]).clamp(0.0, 1.0));
+                }
+                for b in 0..3 {
+                    draws[p + b].push(self.bias[b] + step[p + b]);
+                }
             }
         }
+        for d in &mut draws {
+            d.sort_by(f64::total_cmp);
+        }
+        draws
     }
-    for d in &mut draws {
-        d.sort_by(f64::total_cmp);
-    }
-    let ci = |i: usize| match draws[i].as_slice() {
-        [] => [f64::NAN; 2],
-        d => [quantile_sorted(d, 0.025), quantile_sorted(d, 0.975)],
-    };
+}
 
-    let values: Vec<f64> = knobs.iter().zip(&u).map(|(k, &x)| k.at(x)).collect();
-    let fitted: Vec<FittedKnob> = knobs
+/// The report's row of each knob at positions `u` (values `values`), with its uncertainty.
+fn fitted_knobs(knobs: &[Knob], u: &[f64], values: &[f64], spread: &Uncertainty) -> Vec<FittedKnob> {
+    knobs
         .iter()
         .enumerate()
         .map(|(i, k)| {
-            let [lo, hi] = ci(i);
+            let [lo, hi] = spread.ci(i);
             let ci95 = [k.at(lo), k.at(hi)];
             let at_bound = !(0.01..=0.99).contains(&u[i]);
             let narrow = (hi - lo).is_finite() && hi - lo <= 0.25;
@@ -790,13 +905,17 @@ pub fn calibrate(
                 max: k.max,
                 base: k.base,
                 value: values[i],
-                se_gauss_newton: se(i) * k.range(),
+                se_gauss_newton: spread.se(i) * k.range(),
                 ci95,
                 at_bound,
-                identified: narrow && !at_bound && covariance.is_some(),
+                identified: narrow && !at_bound && spread.covariance.is_some(),
             }
         })
-        .collect();
+        .collect()
+}
+
+/// One warning per knob the data do not pin down: at a bound, or with a wide interval.
+fn knob_warnings(fitted: &[FittedKnob]) -> Vec<String> {
     let mut warnings = Vec::new();
     for k in fitted.iter().filter(|k| !k.identified) {
         warnings.push(if k.at_bound {
@@ -805,84 +924,96 @@ pub fn calibrate(
             format!("`{}` is poorly determined: its 95 % interval spans more than a quarter of its range", k.key)
         });
     }
-    let fitted_bias: Vec<FittedBias> = ["fx", "fz", "my"]
+    warnings
+}
+
+/// The report's rows of the sensor bias, whose entries follow the `p` knobs in `spread`.
+fn fitted_biases(bias: [f64; 3], p: usize, spread: &Uncertainty) -> Vec<FittedBias> {
+    ["fx", "fz", "my"]
         .iter()
         .enumerate()
         .map(|(b, name)| FittedBias {
             channel: name.to_string(),
             value: bias[b],
-            se_gauss_newton: se(p + b),
-            ci95: ci(p + b),
+            se_gauss_newton: spread.se(p + b),
+            ci95: spread.ci(p + b),
         })
-        .collect();
+        .collect()
+}
 
-    let calibrated = knob::apply(base, &knobs, &values)?;
-    let check = if validation.is_empty() { &train } else { &validation };
-    let s_train_base = scores(&problem, base, &train, base_bias)?;
-    let s_train = scores(&problem, &calibrated, &train, bias)?;
+/// Each channel's scores, base and calibrated, on the training and the held-out (else training) episodes.
+fn channel_fits(
+    problem: &Problem,
+    calibrated: &TowingTankParams,
+    train: &[&Episode],
+    validation: &[&Episode],
+    base_bias: [f64; 3],
+    bias: [f64; 3],
+) -> Result<Vec<ChannelFit>, CalibrationError> {
+    let base = problem.base;
+    let s_train_base = scores(problem, base, train, base_bias)?;
+    let s_train = scores(problem, calibrated, train, bias)?;
     // Without held-out episodes the training scores are the check: not computed twice.
     let (s_val_base, s_val) = if validation.is_empty() {
         (s_train_base, s_train)
     } else {
-        (scores(&problem, base, check, base_bias)?, scores(&problem, &calibrated, check, bias)?)
+        (scores(problem, base, validation, base_bias)?, scores(problem, calibrated, validation, bias)?)
     };
-    let channels: Vec<ChannelFit> = (0..N_CHANNELS)
+    Ok((0..N_CHANNELS)
         .map(|c| ChannelFit {
             channel: log::CHANNELS[c].to_string(),
-            scale: scale[c],
+            scale: problem.scale[c],
             train_base: s_train_base[c],
             train: s_train[c],
             validation_base: s_val_base[c],
             validation: s_val[c],
         })
-        .collect();
-    let explained = channels.iter().map(|c| c.validation.r2).sum::<f64>() / N_CHANNELS as f64;
-    if explained.is_nan() || explained < MIN_EXPLAINED {
-        problems.insert(
-            0,
-            format!(
-                "the calibrated model explains {:.0} % of the held-out logs' variance (mean R² over channels), \
-                 below the {:.0} % a fit needs to mean anything",
-                100.0 * explained.max(-9.99),
-                100.0 * MIN_EXPLAINED
-            ),
-        );
-    }
+        .collect())
+}
 
-    let ep = check[0];
-    let (rep_base, rep_cal) = (replay(base, ep)?, replay(&calibrated, ep)?);
+/// The problem to report when the calibrated model explains too little of the held-out logs.
+fn unexplained(channels: &[ChannelFit]) -> Option<String> {
+    let explained = channels.iter().map(|c| c.validation.r2).sum::<f64>() / N_CHANNELS as f64;
+    (explained.is_nan() || explained < MIN_EXPLAINED).then(|| {
+        format!(
+            "the calibrated model explains {:.0} % of the held-out logs' variance (mean R² over channels), \
+             below the {:.0} % a fit needs to mean anything",
+            100.0 * explained.max(-9.99),
+            100.0 * MIN_EXPLAINED
+        )
+    })
+}
+
+/// Measured and simulated (base and calibrated, each with its bias) traces of episode `ep`.
+fn episode_trace(
+    base: &TowingTankParams,
+    calibrated: &TowingTankParams,
+    ep: &Episode,
+    rate: f64,
+    base_bias: [f64; 3],
+    bias: [f64; 3],
+) -> Result<Trace, CalibrationError> {
+    let (rep_base, rep_cal) = (replay(base, ep)?, replay(calibrated, ep)?);
     let read = |rep: &Replay, b: [f64; 3]| -> Vec<[f64; N_CHANNELS]> {
         rep.channels.iter().zip(&rep.rotation).map(|(ch, &rot)| with_bias(ch, rot, b)).collect()
     };
-    let trace = Trace {
+    Ok(Trace {
         episode: ep.name.clone(),
         time: (1..=ep.len()).map(|k| k as f64 / rate).collect(),
         measured: ep.measured.clone(),
         base: read(&rep_base, base_bias),
         calibrated: read(&rep_cal, bias),
-    };
-    let uses = |eps: &[&Episode]| -> Vec<EpisodeUse> {
-        eps.iter()
-            .map(|e| EpisodeUse {
-                name: e.name.clone(),
-                steps: e.len(),
-                skipped_rows: e.skipped_rows,
-                held_commands: e.held_commands,
-            })
-            .collect()
-    };
-    Ok(Calibration {
-        knobs: fitted,
-        bias: fitted_bias,
-        channels,
-        cost: StageCosts { base: base_cost, least_squares: cost_ls, cmaes: cost_cmaes, polish: cost },
-        evaluations,
-        train: uses(&train),
-        validation: uses(&validation),
-        identifiable: problems.is_empty(),
-        problems,
-        warnings,
-        params: calibrated,
-        trace,
     })
+}
+
+/// What the report says of each episode used.
+fn episode_uses(eps: &[&Episode]) -> Vec<EpisodeUse> {
+    eps.iter()
+        .map(|e| EpisodeUse {
+            name: e.name.clone(),
+            steps: e.len(),
+            skipped_rows: e.skipped_rows,
+            held_commands: e.held_commands,
+        })
+        .collect()
 }
