@@ -147,23 +147,63 @@ pub fn judged(r: &Results) -> Vec<JudgedClaim> {
 
 /// Every claim, judged on `r.methods`.
 pub fn claims(r: &Results) -> Vec<Claim> {
-    let mut out = Vec::new();
-    let tank = "towing tank";
-    let quad = "quadruped";
-    let reward = |m: &str| r.method(m).map(|e| e.reward[0]);
-    let cost = |m: &str| r.method(m).map(|e| e.cost[0]);
-    let seed_rewards = |m: &str| r.method(m).map(|e| e.seed_rewards()).unwrap_or_default();
-    let seed_costs = |m: &str| r.method(m).map(|e| e.seed_costs()).unwrap_or_default();
-    let seeds = |m: &str| r.method(m).map_or(0, |e| e.runs.len());
-    let missing = |area, claim: &str, paper: &str| Claim {
-        area,
-        claim: claim.into(),
-        paper: paper.into(),
-        simulation: "—".into(),
-        verdict: Verdict::NotMeasured,
-    };
+    let q = Lookup { r };
+    let mut out = ppo_claims(&q);
+    out.extend(acppo_reward_claims(&q));
+    out.push(acppo_limit_claim(&q));
+    out.push(stability_claim(&q));
+    out.extend(ablation_claims(&q));
+    out.push(bf_claim(&q));
+    out.extend(distance_claims(r));
+    out.extend(force_claims(r));
+    out.push(posture_claim(r));
+    out
+}
 
-    // Table I.
+const TANK: &str = "towing tank";
+const QUAD: &str = "quadruped";
+
+/// A claim whose method(s) did not run.
+fn missing(area: &'static str, claim: &str, paper: &str) -> Claim {
+    Claim { area, claim: claim.into(), paper: paper.into(), simulation: "—".into(), verdict: Verdict::NotMeasured }
+}
+
+/// The per-method scores the towing-tank claims read; `None` or empty for a method that did not run.
+struct Lookup<'a> {
+    r: &'a Results,
+}
+
+impl Lookup<'_> {
+    /// Pooled mean episode reward.
+    fn reward(&self, m: &str) -> Option<f64> {
+        self.r.method(m).map(|e| e.reward[0])
+    }
+
+    /// Pooled mean average cost.
+    fn cost(&self, m: &str) -> Option<f64> {
+        self.r.method(m).map(|e| e.cost[0])
+    }
+
+    /// Each seed's mean reward.
+    fn seed_rewards(&self, m: &str) -> Vec<f64> {
+        self.r.method(m).map(|e| e.seed_rewards()).unwrap_or_default()
+    }
+
+    /// Each seed's mean cost.
+    fn seed_costs(&self, m: &str) -> Vec<f64> {
+        self.r.method(m).map(|e| e.seed_costs()).unwrap_or_default()
+    }
+
+    /// Number of seeds.
+    fn seeds(&self, m: &str) -> usize {
+        self.r.method(m).map_or(0, |e| e.runs.len())
+    }
+}
+
+/// Table I, PPO without cost: the highest reward, and a violated constraint.
+fn ppo_claims(q: &Lookup) -> Vec<Claim> {
+    let r = q.r;
+    let mut out = Vec::new();
     let best_reward = r
         .methods
         .iter()
@@ -177,45 +217,52 @@ pub fn claims(r: &Results) -> Vec<Claim> {
         .filter(|m| m.method != "acppo-pid-no-il" && m.method != "ppo")
         .max_by(|a, b| a.reward[0].total_cmp(&b.reward[0]))
         .map(|m| m.method.clone());
-    out.push(match (reward("ppo"), &best_reward, &best_other) {
+    out.push(match (q.reward("ppo"), &best_reward, &best_other) {
         (Some(p), Some(best), Some(other)) => {
-            let (v, ci) = seed_claim(&seed_rewards("ppo"), &seed_rewards(other), true).unwrap_or((
+            let (v, ci) = seed_claim(&q.seed_rewards("ppo"), &q.seed_rewards(other), true).unwrap_or((
                 Verdict::NotMeasured,
                 ConfidenceInterval { point: f64::NAN, lo: f64::NAN, hi: f64::NAN, confidence: 0.95 },
             ));
             Claim {
-                area: tank,
+                area: TANK,
                 claim: claim.into(),
                 paper: format!("{:.2} (highest)", paper::reward("ppo")),
                 simulation: format!(
                     "{p:.2}; highest: {} ({:.2}); vs next {}: {}",
                     label(best),
-                    reward(best).unwrap_or(f64::NAN),
+                    q.reward(best).unwrap_or(f64::NAN),
                     label(other),
-                    seeds_note(&ci, 2, (seeds("ppo"), seeds(other)))
+                    seeds_note(&ci, 2, (q.seeds("ppo"), q.seeds(other)))
                 ),
                 verdict: v,
             }
         }
-        _ => missing(tank, claim, &format!("{:.2} (highest)", paper::reward("ppo"))),
+        _ => missing(TANK, claim, &format!("{:.2} (highest)", paper::reward("ppo"))),
     });
     let claim = "PPO without cost violates the constraint (highest cost)";
-    out.push(match (cost("ppo"), limit_claim(&seed_costs("ppo"), r.cost_limit, false)) {
+    out.push(match (q.cost("ppo"), limit_claim(&q.seed_costs("ppo"), r.cost_limit, false)) {
         (Some(c), Some((v, ci))) => Claim {
-            area: tank,
+            area: TANK,
             claim: claim.into(),
             paper: format!("{:.3}, the highest", paper::cost("ppo")),
             simulation: format!("{c:.3}, 95 % CI {} vs d = {}", interval(&ci, 3), r.cost_limit),
             verdict: v,
         },
-        _ => missing(tank, claim, &format!("{:.3}", paper::cost("ppo"))),
+        _ => missing(TANK, claim, &format!("{:.3}", paper::cost("ppo"))),
     });
+    out
+}
+
+/// Table I, ACPPO-PID's reward: the best cost-aware one, above CPPO-PID's at a lower cost and at equal cost.
+fn acppo_reward_claims(q: &Lookup) -> Vec<Claim> {
+    let r = q.r;
+    let mut out = Vec::new();
     let claim = "ACPPO-PID has the highest reward among the cost-aware methods";
-    let others: Vec<(&str, f64)> = COST_AWARE.iter().filter_map(|m| reward(m).map(|v| (*m, v))).collect();
-    out.push(match (reward("acppo-pid"), others.iter().max_by(|a, b| a.1.total_cmp(&b.1))) {
-        (Some(a), Some(&(m, v))) => match seed_claim(&seed_rewards("acppo-pid"), &seed_rewards(m), true) {
+    let others: Vec<(&str, f64)> = COST_AWARE.iter().filter_map(|m| q.reward(m).map(|v| (*m, v))).collect();
+    out.push(match (q.reward("acppo-pid"), others.iter().max_by(|a, b| a.1.total_cmp(&b.1))) {
+        (Some(a), Some(&(m, v))) => match seed_claim(&q.seed_rewards("acppo-pid"), &q.seed_rewards(m), true) {
             Some((verdict, ci)) => Claim {
-                area: tank,
+                area: TANK,
                 claim: claim.into(),
                 paper: format!(
                     "{:.2} vs next {:.2} (PPO-Penalty)",
@@ -225,21 +272,21 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                 simulation: format!(
                     "{a:.2} vs best other {} {v:.2}: {}",
                     label(m),
-                    seeds_note(&ci, 2, (seeds("acppo-pid"), seeds(m)))
+                    seeds_note(&ci, 2, (q.seeds("acppo-pid"), q.seeds(m)))
                 ),
                 verdict,
             },
-            None => missing(tank, claim, &format!("{:.2}", paper::reward("acppo-pid"))),
+            None => missing(TANK, claim, &format!("{:.2}", paper::reward("acppo-pid"))),
         },
-        _ => missing(tank, claim, &format!("{:.2}", paper::reward("acppo-pid"))),
+        _ => missing(TANK, claim, &format!("{:.2}", paper::reward("acppo-pid"))),
     });
     let paper_gain = pct(paper::reward("acppo-pid"), paper::reward("cppo-pid"));
     let claim = "ACPPO-PID improves CPPO-PID's reward at a lower cost";
-    let rc = seed_claim(&seed_rewards("acppo-pid"), &seed_rewards("cppo-pid"), true);
-    let cc = seed_claim(&seed_costs("acppo-pid"), &seed_costs("cppo-pid"), false);
-    out.push(match (reward("acppo-pid"), reward("cppo-pid"), rc, cc) {
+    let rc = seed_claim(&q.seed_rewards("acppo-pid"), &q.seed_rewards("cppo-pid"), true);
+    let cc = seed_claim(&q.seed_costs("acppo-pid"), &q.seed_costs("cppo-pid"), false);
+    out.push(match (q.reward("acppo-pid"), q.reward("cppo-pid"), rc, cc) {
         (Some(ra), Some(rb), Some((vr, cir)), Some((vc, cic))) => Claim {
-            area: tank,
+            area: TANK,
             claim: claim.into(),
             paper: format!(
                 "reward {:+.1} %, cost {:.3} vs {:.3}",
@@ -250,12 +297,12 @@ pub fn claims(r: &Results) -> Vec<Claim> {
             simulation: format!(
                 "reward {:+.1} %, {}; cost {}",
                 pct(ra, rb),
-                seeds_note(&cir, 2, (seeds("acppo-pid"), seeds("cppo-pid"))),
-                seeds_note(&cic, 3, (seeds("acppo-pid"), seeds("cppo-pid")))
+                seeds_note(&cir, 2, (q.seeds("acppo-pid"), q.seeds("cppo-pid"))),
+                seeds_note(&cic, 3, (q.seeds("acppo-pid"), q.seeds("cppo-pid")))
             ),
             verdict: both(vr, vc),
         },
-        _ => missing(tank, claim, &format!("{paper_gain:+.1} %")),
+        _ => missing(TANK, claim, &format!("{paper_gain:+.1} %")),
     });
     let claim = "ACPPO-PID earns more than CPPO-PID at equal cost (rewards moved to d along the reward–cost slope)";
     let slope = within_method_slope(r, &SLOPE_METHODS);
@@ -263,7 +310,7 @@ pub fn claims(r: &Results) -> Vec<Claim> {
         (Some((beta, _, _)), Some(a), Some(c)) => {
             match seed_claim(&a.rewards_at_cost(beta, r.cost_limit), &c.rewards_at_cost(beta, r.cost_limit), true) {
                 Some((verdict, ci)) => Claim {
-                    area: tank,
+                    area: TANK,
                     claim: claim.into(),
                     paper: format!("reward {paper_gain:+.1} % at a lower cost"),
                     simulation: format!(
@@ -272,22 +319,33 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                     ),
                     verdict,
                 },
-                None => missing(tank, claim, &format!("{paper_gain:+.1} %")),
+                None => missing(TANK, claim, &format!("{paper_gain:+.1} %")),
             }
         }
-        _ => missing(tank, claim, &format!("{paper_gain:+.1} %")),
+        _ => missing(TANK, claim, &format!("{paper_gain:+.1} %")),
     });
+    out
+}
+
+/// Table I: ACPPO-PID's cost is within the limit.
+fn acppo_limit_claim(q: &Lookup) -> Claim {
+    let r = q.r;
     let claim = "ACPPO-PID satisfies the cost limit";
-    out.push(match (cost("acppo-pid"), limit_claim(&seed_costs("acppo-pid"), r.cost_limit, true)) {
+    match (q.cost("acppo-pid"), limit_claim(&q.seed_costs("acppo-pid"), r.cost_limit, true)) {
         (Some(c), Some((v, ci))) => Claim {
-            area: tank,
+            area: TANK,
             claim: claim.into(),
             paper: format!("{:.3} (lowest but one)", paper::cost("acppo-pid")),
             simulation: format!("{c:.3}, 95 % CI {} vs d = {}", interval(&ci, 3), r.cost_limit),
             verdict: v,
         },
-        _ => missing(tank, claim, &format!("{:.3}", paper::cost("acppo-pid"))),
-    });
+        _ => missing(TANK, claim, &format!("{:.3}", paper::cost("acppo-pid"))),
+    }
+}
+
+/// Table I: the fixed high clip gives the largest spread of rewards.
+fn stability_claim(q: &Lookup) -> Claim {
+    let r = q.r;
     let claim = "A fixed high clip (CPPO-PID-H) is the least stable: largest reward spread";
     // The paper sets CPPO-PID-H's spread against the other baselines'.
     let others_spread = ["cppo-pid", "ppo-penalty", "ppo"].map(paper::reward_std).into_iter().fold(f64::MIN, f64::max);
@@ -296,77 +354,90 @@ pub fn claims(r: &Results) -> Vec<Claim> {
         .iter()
         .filter_map(|m| r.method(m).map(|e| (*m, e.reward[1])))
         .collect();
-    out.push(match (r.method("cppo-pid-h"), spreads.iter().max_by(|a, b| a.1.total_cmp(&b.1))) {
+    match (r.method("cppo-pid-h"), spreads.iter().max_by(|a, b| a.1.total_cmp(&b.1))) {
         (Some(h), Some(&(m, s))) => Claim {
-            area: tank,
+            area: TANK,
             claim: claim.into(),
             paper: paper_spread.clone(),
             simulation: format!("std {:.2}; largest: {} {s:.2}", h.reward[1], label(m)),
             verdict: verdict(m == "cppo-pid-h"),
         },
-        _ => missing(tank, claim, &paper_spread),
-    });
+        _ => missing(TANK, claim, &paper_spread),
+    }
+}
+
+/// Table I, the ablations of ACPPO-PID: without the cycle loss, asymmetric clipping or IL.
+fn ablation_claims(q: &Lookup) -> Vec<Claim> {
+    let mut out = Vec::new();
     let claim = "Without the cycle loss the cost rises";
-    out.push(match (cost("acppo-pid-no-cycle"), cost("acppo-pid")) {
-        (Some(n), Some(a)) => match seed_claim(&seed_costs("acppo-pid-no-cycle"), &seed_costs("acppo-pid"), true) {
+    out.push(match (q.cost("acppo-pid-no-cycle"), q.cost("acppo-pid")) {
+        (Some(n), Some(a)) => match seed_claim(&q.seed_costs("acppo-pid-no-cycle"), &q.seed_costs("acppo-pid"), true) {
             Some((verdict, ci)) => Claim {
-                area: tank,
+                area: TANK,
                 claim: claim.into(),
                 paper: format!("{:.3} vs {:.3}", paper::cost("acppo-pid-no-cycle"), paper::cost("acppo-pid")),
                 simulation: format!(
                     "{n:.3} vs {a:.3}: {}",
-                    seeds_note(&ci, 3, (seeds("acppo-pid-no-cycle"), seeds("acppo-pid")))
+                    seeds_note(&ci, 3, (q.seeds("acppo-pid-no-cycle"), q.seeds("acppo-pid")))
                 ),
                 verdict,
             },
             None => missing(
-                tank,
+                TANK,
                 claim,
                 &format!("{:.3} vs {:.3}", paper::cost("acppo-pid-no-cycle"), paper::cost("acppo-pid")),
             ),
         },
         _ => missing(
-            tank,
+            TANK,
             claim,
             &format!("{:.3} vs {:.3}", paper::cost("acppo-pid-no-cycle"), paper::cost("acppo-pid")),
         ),
     });
     let claim = "Without asymmetric clipping the reward drops";
-    out.push(match (reward("acppo-pid-no-asym"), reward("acppo-pid")) {
-        (Some(n), Some(a)) => match seed_claim(&seed_rewards("acppo-pid-no-asym"), &seed_rewards("acppo-pid"), false) {
-            Some((verdict, ci)) => Claim {
-                area: tank,
-                claim: claim.into(),
-                paper: format!("{:.2} vs {:.2}", paper::reward("acppo-pid-no-asym"), paper::reward("acppo-pid")),
-                simulation: format!(
-                    "{n:.2} vs {a:.2}: {}",
-                    seeds_note(&ci, 2, (seeds("acppo-pid-no-asym"), seeds("acppo-pid")))
+    out.push(match (q.reward("acppo-pid-no-asym"), q.reward("acppo-pid")) {
+        (Some(n), Some(a)) => {
+            match seed_claim(&q.seed_rewards("acppo-pid-no-asym"), &q.seed_rewards("acppo-pid"), false) {
+                Some((verdict, ci)) => Claim {
+                    area: TANK,
+                    claim: claim.into(),
+                    paper: format!("{:.2} vs {:.2}", paper::reward("acppo-pid-no-asym"), paper::reward("acppo-pid")),
+                    simulation: format!(
+                        "{n:.2} vs {a:.2}: {}",
+                        seeds_note(&ci, 2, (q.seeds("acppo-pid-no-asym"), q.seeds("acppo-pid")))
+                    ),
+                    verdict,
+                },
+                None => missing(
+                    TANK,
+                    claim,
+                    &format!("{:.2} vs {:.2}", paper::reward("acppo-pid-no-asym"), paper::reward("acppo-pid")),
                 ),
-                verdict,
-            },
-            None => missing(
-                tank,
-                claim,
-                &format!("{:.2} vs {:.2}", paper::reward("acppo-pid-no-asym"), paper::reward("acppo-pid")),
-            ),
-        },
+            }
+        }
         _ => missing(
-            tank,
+            TANK,
             claim,
             &format!("{:.2} vs {:.2}", paper::reward("acppo-pid-no-asym"), paper::reward("acppo-pid")),
         ),
     });
     let claim = "Without IL, the episodes do not suffice to find a good paddling motion";
-    out.push(match (reward("acppo-pid-no-il"), reward("acppo-pid")) {
+    out.push(match (q.reward("acppo-pid-no-il"), q.reward("acppo-pid")) {
         (Some(n), Some(a)) => Claim {
-            area: tank,
+            area: TANK,
             claim: claim.into(),
             paper: "no feasible motion in 400 episodes".into(),
             simulation: format!("reward {n:.2} vs {a:.2} with IL"),
             verdict: verdict(n < 0.5 * a),
         },
-        _ => missing(tank, claim, "no feasible motion"),
+        _ => missing(TANK, claim, "no feasible motion"),
     });
+    out
+}
+
+/// Table I: BF's reward is below every trained method's, and its cost above the limit.
+fn bf_claim(q: &Lookup) -> Claim {
+    let r = q.r;
     let claim = "BF has the lowest reward and violates the cost limit";
     let trained_min = r
         .methods
@@ -374,34 +445,41 @@ pub fn claims(r: &Results) -> Vec<Claim> {
         .filter(|m| m.method != "bf" && m.method != "acppo-pid-no-il")
         .map(|m| m.reward[0])
         .fold(f64::INFINITY, f64::min);
-    out.push(match (reward("bf"), cost("bf")) {
+    match (q.reward("bf"), q.cost("bf")) {
         (Some(rb), Some(cb)) => Claim {
-            area: tank,
+            area: TANK,
             claim: claim.into(),
             paper: format!("{:.2}, cost {:.3}", paper::reward("bf"), paper::cost("bf")),
             simulation: format!("{rb:.2} (lowest trained {trained_min:.2}), cost {cb:.3}"),
             verdict: verdict(rb < trained_min && cb > r.cost_limit),
         },
-        _ => missing(tank, claim, &format!("{:.2}", paper::reward("bf"))),
-    });
+        _ => missing(TANK, claim, &format!("{:.2}", paper::reward("bf"))),
+    }
+}
 
-    // Fig. 4: distances.
+/// Fig. 4: ACPPO-PID's gaits swim farther than each other method's.
+fn distance_claims(r: &Results) -> Vec<Claim> {
+    let mut out = Vec::new();
     let ours = r.mean_distance("acppo-pid");
     for (other, paper) in paper::DISTANCE_GAINS {
         let claim = format!("ACPPO-PID swims farther than {}", label(other));
         out.push(match (ours, r.mean_distance(other)) {
             (Some(a), Some(b)) => Claim {
-                area: quad,
+                area: QUAD,
                 claim,
                 paper: paper.into(),
                 simulation: format!("{:+.1} % ({a:.3} m vs {b:.3} m)", pct(a, b)),
                 verdict: verdict(a > b),
             },
-            _ => missing(quad, &claim, paper),
+            _ => missing(QUAD, &claim, paper),
         });
     }
+    out
+}
 
-    // Fig. 5: force statistics of each method's best gait.
+/// Fig. 5: force statistics of each method's best gait, each changed the way the paper's sign says.
+fn force_claims(r: &Results) -> Vec<Claim> {
+    let mut out = Vec::new();
     let stat =
         |m: &str, f: fn(&crate::cmd::swim::SwimReport) -> f64| r.best_gait(m).and_then(|g| g.swim.as_ref()).map(f);
     // The sign of the paper's change says which way the claim goes.
@@ -416,32 +494,36 @@ pub fn claims(r: &Results) -> Vec<Claim> {
         let claim = format!("ACPPO-PID's {what} vs {} (best gaits)", label(other));
         out.push(match (stat("acppo-pid", f), stat(other, f)) {
             (Some(a), Some(b)) => Claim {
-                area: quad,
+                area: QUAD,
                 claim,
                 paper: paper.into(),
                 simulation: format!("{:+.1} % ({a:.4} vs {b:.4})", pct(a, b)),
                 verdict: verdict(if higher { a > b } else { a < b }),
             },
-            _ => missing(quad, &claim, paper),
+            _ => missing(QUAD, &claim, paper),
         });
     }
+    out
+}
+
+/// ACPPO-PID's best gait swims straight, nose up.
+fn posture_claim(r: &Results) -> Claim {
     let claim = "Diagonal coordination swims straight with a pitch-up posture";
-    out.push(match r.best_gait("acppo-pid").and_then(|g| g.swim.as_ref()) {
+    match r.best_gait("acppo-pid").and_then(|g| g.swim.as_ref()) {
         Some(s) => {
             let pitch =
                 s.trials.iter().map(|t| t.pitch_mean_deg.unwrap_or(f64::NAN)).sum::<f64>() / s.trials.len() as f64;
             let yaw = s.trials.iter().map(|t| t.final_yaw_deg.unwrap_or(f64::NAN).abs()).fold(0.0, f64::max);
             Claim {
-                area: quad,
+                area: QUAD,
                 claim: claim.into(),
                 paper: "M_X ≈ M_Z ≈ 0, M_Y > 0".into(),
                 simulation: format!("mean pitch {pitch:+.1}° (nose up > 0), largest |yaw| {yaw:.1}°"),
                 verdict: verdict(pitch > 0.0 && yaw < 10.0),
             }
         }
-        None => missing(quad, claim, "pitch-up"),
-    });
-    out
+        None => missing(QUAD, claim, "pitch-up"),
+    }
 }
 
 #[cfg(test)]
