@@ -353,6 +353,35 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
     let p = &r.profile;
     let mut d =
         Document::new(format!("safeswim — reproduction of “Swimming Under Constraints” (profile `{}`)", p.name));
+    intro_blocks(r, timings, &mut d);
+    claims_blocks(r, claims, &mut d);
+    table_one_blocks(r, &mut d);
+    statistics_blocks(r, &mut d);
+    settling_blocks(r, &mut d);
+    cycle_blocks(r, &mut d);
+    equal_cost_blocks(r, &mut d);
+    training_figures(&mut d);
+    learner_blocks(r, &mut d);
+    if let Some(st) = &r.study {
+        for b in st.blocks() {
+            d.push(b);
+        }
+    }
+    if let Some(rb) = &r.robustness {
+        for b in rb.blocks() {
+            d.push(b);
+        }
+    }
+    quadruped_blocks(r, &mut d);
+    animation_blocks(r, &mut d);
+    reading_blocks(&mut d);
+    wall_time_blocks(timings, &mut d);
+    d
+}
+
+/// The overview: what ran, at what budget, and a warning on the `quick` profile.
+fn intro_blocks(r: &Results, timings: &Timings, d: &mut Document) {
+    let p = &r.profile;
     d.push(Block::Para(format!(
         "Everything below was produced in simulation by `safeswim reproduce --profile {}`: a brute-force search over \
          {} sinusoids, imitation learning on {} demonstrations, {} methods × {} seeds × {} episodes of towing-tank \
@@ -378,6 +407,11 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
                 .into(),
         ));
     }
+}
+
+/// The claims table, each claim with the score it was judged on.
+fn claims_blocks(r: &Results, claims: &[super::claims::JudgedClaim], d: &mut Document) {
+    let p = &r.profile;
     d.push(Block::Heading(2, "Claims of the paper against this simulation".into()));
     d.push(Block::Para(format!(
         "Each row states a claim of the paper, the paper's figure, what this reproduction measured, and whether the \
@@ -408,6 +442,11 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
             })
             .collect(),
     });
+}
+
+/// Table I on the final snapshot, and again over the end of training when that was scored.
+fn table_one_blocks(r: &Results, d: &mut Document) {
+    let p = &r.profile;
     d.push(Block::Heading(2, "Table I — single limb in the towing tank".into()));
     d.push(Block::Para(format!(
         "Undiscounted episode reward (Σ Fx over 360 steps at 20 Hz) and average half-cycle lift cost per step, mean ± \
@@ -438,6 +477,11 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
             rows: table_one_rows_of(&r.late, r.cost_limit),
         });
     }
+}
+
+/// Seed-level statistics: mean, IQM and bootstrap interval of each method's scores.
+fn statistics_blocks(r: &Results, d: &mut Document) {
+    let p = &r.profile;
     d.push(Block::Heading(2, "Statistics over seeds".into()));
     d.push(Block::Para(format!(
         "Each trained model (seed) is one sample: its score is the mean over its {} inference rollouts. Per \
@@ -467,6 +511,10 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
         .collect(),
         rows: statistics_rows(r),
     });
+}
+
+/// Whether each method's runs had settled by their end.
+fn settling_blocks(r: &Results, d: &mut Document) {
     d.push(Block::Heading(2, "Did training settle?".into()));
     d.push(Block::Para(format!(
         "Table I evaluates each model after its last episode; that says where a method ends only if the run had \
@@ -487,6 +535,11 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
             .collect(),
         rows: settling_rows(r),
     });
+}
+
+/// Each method's cycle H against the period of its gait.
+fn cycle_blocks(r: &Results, d: &mut Document) {
+    let p = &r.profile;
     d.push(Block::Heading(2, "The gait's cycle".into()));
     d.push(Block::Para(
         "The lift cost compares the lift half a cycle apart, so its cycle H must be the gait's own cycle, the \
@@ -515,6 +568,10 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
         .collect(),
         rows: super::cycles::rows(&r.cycles, &p.train.presets),
     });
+}
+
+/// The methods compared at equal cost along the within-method reward–cost slope.
+fn equal_cost_blocks(r: &Results, d: &mut Document) {
     d.push(Block::Heading(2, "Reward at equal cost".into()));
     match within_method_slope(r, &SLOPE_METHODS) {
         Some((beta, se, n)) => {
@@ -541,6 +598,10 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
             "Too few seeds with spread in cost to estimate a reward–cost slope: no equal-cost comparison.".into(),
         )),
     }
+}
+
+/// The reward–cost scatter and the learning curves of baselines and ablations.
+fn training_figures(d: &mut Document) {
     d.push(Block::Figure {
         file: "figures/fig7_reward_cost.svg".into(),
         caption: "Fig. 7 — final evaluation reward against average cost of every seed of every method; the dashed \
@@ -560,17 +621,11 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
                   Fig. 2: mean over seeds with its 95 % bootstrap band; dashed grey: cost limit."
             .into(),
     });
-    learner_blocks(r, &mut d);
-    if let Some(st) = &r.study {
-        for b in st.blocks() {
-            d.push(b);
-        }
-    }
-    if let Some(rb) = &r.robustness {
-        for b in rb.blocks() {
-            d.push(b);
-        }
-    }
+}
+
+/// The quadruped trials of every transferred gait, with Figs. 4–6.
+fn quadruped_blocks(r: &Results, d: &mut Document) {
+    let p = &r.profile;
     d.push(Block::Heading(2, "Quadruped free swimming".into()));
     d.push(Block::Para(format!(
         "Each method's best {} seed(s) by evaluation reward were run once more in inference mode; one steady cycle of \
@@ -580,8 +635,47 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
          itself over the chosen cycle (RMS, rad): a large value means the policy had not settled into a cycle.",
         p.swim.gaits_per_method
     )));
-    let rows = r
-        .gaits
+    d.push(Block::Table {
+        header: [
+            "gait",
+            "cycle (s)",
+            "closure (rad)",
+            "distance (m)",
+            "mean Fx (N)",
+            "mean Fz (N)",
+            "Fz var (N²)",
+            "pitch (deg)",
+            "wall",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect(),
+        rows: gait_rows(r),
+    });
+    d.push(Block::Figure {
+        file: "figures/fig4_distance.svg".into(),
+        caption: format!(
+            "Fig. 4 — distance travelled in {} s, mean ± std over trials, two gaits per method.",
+            p.swim.seconds
+        ),
+    });
+    d.push(Block::Figure {
+        file: "figures/fig5_forces.svg".into(),
+        caption: "Fig. 5 — net propulsor force of each method's farthest-swimming gait: mean Fx, mean Fz and Fz \
+                  variance, mean ± std over trials."
+            .into(),
+    });
+    d.push(Block::Figure {
+        file: "figures/fig6_joints.svg".into(),
+        caption:
+            "Fig. 6 — one cycle of the commanded hip and knee angles (servo coordinates) of ACPPO-PID, PPO and BF."
+                .into(),
+    });
+}
+
+/// One row per gait that swam: its cycle, closure, distance, forces, pitch range and wall contact.
+fn gait_rows(r: &Results) -> Vec<Vec<String>> {
+    r.gaits
         .iter()
         .filter_map(|g| g.swim.as_ref().map(|s| (g, s)))
         .map(|(g, s)| {
@@ -605,43 +699,11 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
                 if s.trials.iter().any(|t| t.wall_contact == Some(true)) { "yes".into() } else { "no".into() },
             ]
         })
-        .collect();
-    d.push(Block::Table {
-        header: [
-            "gait",
-            "cycle (s)",
-            "closure (rad)",
-            "distance (m)",
-            "mean Fx (N)",
-            "mean Fz (N)",
-            "Fz var (N²)",
-            "pitch (deg)",
-            "wall",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect(),
-        rows,
-    });
-    d.push(Block::Figure {
-        file: "figures/fig4_distance.svg".into(),
-        caption: format!(
-            "Fig. 4 — distance travelled in {} s, mean ± std over trials, two gaits per method.",
-            p.swim.seconds
-        ),
-    });
-    d.push(Block::Figure {
-        file: "figures/fig5_forces.svg".into(),
-        caption: "Fig. 5 — net propulsor force of each method's farthest-swimming gait: mean Fx, mean Fz and Fz \
-                  variance, mean ± std over trials."
-            .into(),
-    });
-    d.push(Block::Figure {
-        file: "figures/fig6_joints.svg".into(),
-        caption:
-            "Fig. 6 — one cycle of the commanded hip and knee angles (servo coordinates) of ACPPO-PID, PPO and BF."
-                .into(),
-    });
+        .collect()
+}
+
+/// Each method's first gait, animated on the towing tank and on the quadruped.
+fn animation_blocks(r: &Results, d: &mut Document) {
     d.push(Block::Heading(2, "The gaits, animated".into()));
     d.push(Block::Para(
         "Each method's first gait (its best seed by evaluation reward; BF: the best sinusoid of the search), played \
@@ -660,6 +722,10 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
             }
         }
     }
+}
+
+/// What the simulation can and cannot say about the paper.
+fn reading_blocks(d: &mut Document) {
     d.push(Block::Heading(2, "How to read these results".into()));
     d.push(Block::List(vec![
         "The rigs are simulated (`crates/sim`): reduced-order blade-element hydrodynamics with web folding, \
@@ -677,6 +743,10 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
          cannot resolve either way."
             .into(),
     ]));
+}
+
+/// Wall time per stage, and where the files are.
+fn wall_time_blocks(timings: &Timings, d: &mut Document) {
     d.push(Block::Heading(2, "Wall time".into()));
     d.push(Block::Table {
         header: vec!["stage".into(), "seconds".into()],
@@ -692,7 +762,6 @@ pub fn document(r: &Results, timings: &Timings, claims: &[super::claims::JudgedC
          logs, checkpoints, eval.json), `gaits/` (primitives), `swim/` (trials with trajectories), `figures/`."
             .into(),
     ));
-    d
 }
 
 #[cfg(test)]
