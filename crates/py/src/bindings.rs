@@ -469,6 +469,7 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyTowingTankBatch>()?;
     m.add_class::<PyQuadruped>()?;
     m.add_function(wrap_pyfunction!(episode_cost, m)?)?;
+    crate::lab_bindings::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("OBS_CHANNELS", safeswim_core::OBS_CHANNELS.to_vec())?;
     Ok(())

@@ -8,6 +8,9 @@
 //! - [`batch::TankBatch`]: `n` of them stepped in one call, with next-step autoreset;
 //! - [`quad::QuadCore`]: the free-swimming quadruped as a CMDP (actions per limb or per diagonal
 //!   pair, reward = forward progress, cost on the net lift);
+//! - [`lab::TrainedPolicy`] and [`lab::run_session`]: a trained run's policy stepped one
+//!   control step at a time, and training runs on [`safeswim_lab`], the library the `safeswim`
+//!   binary drives (`safeswim.train`, `safeswim.evaluate`, `safeswim.Policy`);
 //! - parameters from a TOML text plus dotted-key overrides, through `core`'s
 //!   [`safeswim_core::overrides`] (the engine behind the CLI's `--set`).
 //!
@@ -26,8 +29,11 @@
 
 pub mod batch;
 pub mod error;
+pub mod lab;
 pub mod quad;
 pub mod tank;
 
 #[cfg(feature = "extension-module")]
 mod bindings;
+#[cfg(feature = "extension-module")]
+mod lab_bindings;

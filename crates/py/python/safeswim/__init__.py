@@ -10,6 +10,11 @@ Importing the package registers with Gymnasium:
 ``safeswim.vector.TowingTankVec(n)`` steps n towing tanks in one native call;
 ``safeswim.omnisafe`` (imports OmniSafe when imported itself) registers an OmniSafe ``CMDP``.
 
+The experiment pipeline of the ``safeswim`` binary, on the same library (:mod:`safeswim.lab`):
+:func:`train` writes a run directory as ``safeswim train`` does, :func:`evaluate` its
+``eval.json`` as ``safeswim eval`` does, and :class:`Policy` steps a trained policy one control
+step at a time in the env the run trained in (``Policy.make_env()``).
+
 The per-step cost is causal: the cycle length ``H`` comes from the recent joint commands and Fz
 (``info["cycle_steps"]``), while the trainer of the Rust side detects ``H`` once over the whole
 episode (:func:`safeswim.envs.episode_cost`). On a steady gait the two agree after the warm-up,
@@ -22,6 +27,7 @@ import gymnasium as _gym
 
 from . import _native
 from .envs import QuadrupedSwimEnv, SafetyToGymnasium, TowingTankEnv, TowingTankSafeEnv, episode_cost
+from .lab import PRESETS, Policy, eval_env_seed, evaluate, train
 
 __version__ = _native.__version__
 __all__ = [
@@ -31,6 +37,11 @@ __all__ = [
     "SafetyToGymnasium",
     "episode_cost",
     "ENV_IDS",
+    "train",
+    "evaluate",
+    "eval_env_seed",
+    "Policy",
+    "PRESETS",
 ]
 
 ENV_IDS = ("safeswim/TowingTank-v0", "safeswim/TowingTankSafe-v0", "safeswim/QuadrupedSwim-v0")

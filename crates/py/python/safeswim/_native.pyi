@@ -4,7 +4,8 @@ Arrays cross the boundary as ``bytes`` of native-endian float64; read them with
 ``numpy.frombuffer(b, dtype=numpy.float64)``.
 """
 
-from typing import List, Optional, Sequence, Tuple
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 __version__: str
 OBS_CHANNELS: List[str]
@@ -81,3 +82,45 @@ def episode_cost(
     sample_rate_hz: float = 20.0,
     method: str = "periodicity",
 ) -> Tuple[int, bool, List[float]]: ...
+
+# The experiment pipeline (safeswim-lab); see safeswim.lab for the documented wrappers.
+
+DEFAULT_DEMOS: str
+DEFAULT_IL: str
+
+def train(
+    preset: str = "acppo-pid",
+    seed: int = 0,
+    episodes: Optional[int] = None,
+    config: Optional[str] = None,
+    sets: Sequence[str] = ...,
+    params: Optional[str] = None,
+    demos: Optional[str] = None,
+    il: Optional[str] = None,
+    out: Optional[str] = None,
+    resume: Optional[str] = None,
+    threads: int = 0,
+    progress: Optional[Callable[[Dict[str, Any]], Any]] = None,
+) -> Path:
+    """Trains (or resumes) a run; returns its directory."""
+
+def evaluate(run_dir: str, rollouts: int = 3, seed: int = 0) -> str:
+    """Evaluates a run, writes its eval.json; returns the report as JSON text."""
+
+def eval_env_seed(seed: int, i: int) -> int: ...
+
+class Policy:
+    run_dir: Path
+    algo: str
+    seed: int
+    phase_clock_hz: float
+    reset_pose: Tuple[float, float]
+    episode_steps: int
+    episodes: int
+    def __init__(self, run_dir: str) -> None: ...
+    def act(self, obs: bytes) -> Tuple[float, float]:
+        """9 float64 observation values in bytes -> the clipped mean action."""
+    def reset(self) -> None: ...
+    def env_params_toml(self) -> str: ...
+    def episode_cost(self, fz: Sequence[float], commands: Sequence[Tuple[float, float]]) -> Tuple[float, int, bool]:
+        """(average cost, H, detected)."""

@@ -106,16 +106,24 @@ def _seed_from(env: gym.Env, seed: Optional[int]) -> int:
     return int(env.np_random.integers(0, 2**63 - 1))
 
 
-def _box(bounds: Tuple[bytes, bytes]) -> spaces.Box:
-    lo, hi = (_vec(b).astype(np.float32) for b in bounds)
-    return spaces.Box(low=lo, high=hi, dtype=np.float32)
+def _box(bounds: Tuple[bytes, bytes], dtype: Any = np.float32) -> spaces.Box:
+    lo, hi = (_vec(b).astype(dtype) for b in bounds)
+    return spaces.Box(low=lo, high=hi, dtype=dtype)
+
+
+def _obs_dtype(dtype: Any) -> Any:
+    d = np.dtype(dtype)
+    if d not in (np.float32, np.float64):
+        raise ValueError(f"dtype must be float32 or float64, got {d}")
+    return d.type
 
 
 class TowingTankEnv(gym.Env):
     """The paper's single limb on the towing carriage, one control step (50 ms) per ``step``.
 
-    **Observation** (float32, 9): hip and knee servo angles (rad), their rates (rad/s), the phase
-    clock (sin, cos), filtered Fx, Fz (N) and My (N·m). Bounds: the joint limits widened by the
+    **Observation** (float32, 9; float64 with ``dtype=np.float64``): hip and knee servo angles
+    (rad), their rates (rad/s), the phase clock (sin, cos), filtered Fx, Fz (N) and My (N·m), the
+    order of ``safeswim_core::Observation::to_array``. Bounds: the joint limits widened by the
     servo's largest overshoot, ±``max_rate`` for the rates, ±1 for the clock, ±inf for the loads
     (no physical hard bound; the sensor adds Gaussian noise).
 
@@ -147,6 +155,7 @@ class TowingTankEnv(gym.Env):
     Args:
         params: dotted-key overrides of the parameter file, e.g. ``{"carriage.speed": 0.2}``.
         params_file: a parameter TOML file replacing the embedded default.
+        params_toml: the same as TOML text (at most one of ``params_file`` and ``params_toml``).
         episode_steps, phase_clock_hz, reset_pose: shortcuts for ``timing.episode_steps``,
             ``observation.phase_clock_hz`` and ``reset.hip`` / ``reset.knee``.
         cost_window, cost_warmup, cost_update_every: the online cycle estimator (samples
@@ -159,6 +168,10 @@ class TowingTankEnv(gym.Env):
             ``uniform``, ``log_uniform`` or ``normal`` with ``mean``, ``std``, ``low``, ``high``);
             the reset's ``info["randomized"]`` holds the values drawn. Flow disturbances are
             ordinary parameters (``params={"flow.turbulence.enabled": True, ...}``).
+        dtype: the observation's dtype, ``float32`` (default) or ``float64``. The simulator
+            and the trained policies compute in float64; a float64 observation is the one a
+            policy of ``safeswim train`` saw, so :class:`safeswim.Policy` acts on it exactly as
+            ``safeswim eval`` does (``Policy.make_env`` builds its env so).
 
     Attributes:
         cost_names: the names of ``info["costs"]``, in order
@@ -188,12 +201,17 @@ class TowingTankEnv(gym.Env):
         render_mode: Optional[str] = None,
         cost: str = "lift",
         randomize: Optional[Mapping[str, Mapping[str, Any]]] = None,
+        params_toml: Optional[str] = None,
+        dtype: Any = np.float32,
     ) -> None:
         extra = {"timing.episode_steps": episode_steps, "observation.phase_clock_hz": phase_clock_hz}
         if reset_pose is not None:
             extra["reset.hip"], extra["reset.knee"] = (float(x) for x in reset_pose)
+        if params_file is not None and params_toml is not None:
+            raise ValueError("give params_file or params_toml, not both")
+        self._dtype = _obs_dtype(dtype)
         self._native = _native.TowingTank(
-            _read(params_file),
+            _read(params_file) if params_toml is None else str(params_toml),
             _overrides(params, extra),
             cost_window,
             cost_warmup,
@@ -203,7 +221,7 @@ class TowingTankEnv(gym.Env):
         )
         self.cost_names: Tuple[str, ...] = tuple(self._native.cost_names)
         self.cost_name: str = self._native.cost_name
-        self.observation_space = _box(self._native.observation_bounds())
+        self.observation_space = _box(self._native.observation_bounds(), self._dtype)
         self.action_space = spaces.Box(low=-1.0, high=1.0, shape=(2,), dtype=np.float32)
         self.render_mode = _check_render_mode(render_mode, self.metadata)
         self.episode_steps = self._native.episode_steps
@@ -222,7 +240,7 @@ class TowingTankEnv(gym.Env):
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         super().reset(seed=seed)
-        obs = _vec(self._native.reset(_seed_from(self, seed))).astype(np.float32)
+        obs = _vec(self._native.reset(_seed_from(self, seed))).astype(self._dtype)
         info = {"cost": 0.0, "costs": np.zeros(len(self.cost_names)), "cycle_steps": None}
         drawn = self._native.episode_params()
         if drawn:
@@ -236,7 +254,7 @@ class TowingTankEnv(gym.Env):
             info[key] = _vec(info[key])
         f = info["filtered"]
         info["fx"], info["fz"], info["my"] = float(f[0]), float(f[2]), float(f[4])
-        return _vec(obs).astype(np.float32), float(reward), float(cost), bool(terminated), bool(truncated), info
+        return _vec(obs).astype(self._dtype), float(reward), float(cost), bool(terminated), bool(truncated), info
 
     def step(self, action: Any):
         obs, reward, _cost, terminated, truncated, info = self._step(action)

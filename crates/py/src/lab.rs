@@ -1,0 +1,317 @@
+//! The experiment pipeline for Python: training runs, their evaluation and the trained policy
+//! stepped one control step at a time, all on [`safeswim_lab`] (the library the `safeswim`
+//! binary drives), so a run started from Python is the run `safeswim train` makes.
+//!
+//! - [`train_spec`]: a [`TrainSpec`] from the arguments of `safeswim.train` (preset by name);
+//! - [`run_session`]: a [`Session`] trained to its end, with a callback after every episode
+//!   that may stop it (Ctrl-C in Python): the episode's checkpoint is written before the
+//!   callback runs, so a stopped run resumes from it;
+//! - [`TrainedPolicy`]: a run's policy in inference mode (the mean action, clipped to
+//!   `[-1, 1]` as [`safeswim_learn::eval::inference_episode`] clips it), the parameters of the
+//!   env it trained in, and its episode-level cost model, the one `eval` judges a rollout by.
+
+use safeswim_core::{JointPair, JointState, Observation, Wrench, ACT_DIM, OBS_DIM};
+use safeswim_lab::cmd::train::{Session, StartFiles, TrainSpec};
+use safeswim_lab::error::{Context, LabError, Result};
+use safeswim_lab::run_dir::{RunDir, RunInfo};
+use safeswim_learn::config::PpoConfig;
+use safeswim_learn::log::EpisodeLog;
+use safeswim_learn::model::ModelSnapshot;
+use safeswim_learn::preset::Preset;
+use safeswim_learn::rollout::{CostModel, EpisodeCost};
+use safeswim_learn::runner::PolicyRunner;
+use safeswim_sim::TowingTankParams;
+use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+
+/// The inputs of `safeswim.train` that name files; `None` is the CLI's default.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TrainFiles {
+    /// Learner configuration (TOML).
+    pub config: Option<PathBuf>,
+    /// Simulator parameter file (TOML).
+    pub params: Option<PathBuf>,
+    /// Demonstrations (`bf-search`'s `demonstrations.json`).
+    pub demos: Option<PathBuf>,
+    /// Imitation model (`imitate`'s `model.ckpt`).
+    pub il: Option<PathBuf>,
+    /// Run directory.
+    pub out: Option<PathBuf>,
+}
+
+/// The [`TrainSpec`] of `safeswim train --algo <preset> --seed <seed> …`: the preset by its
+/// command-line name, `sets` as `KEY=VALUE` overrides, every file the CLI's default when not
+/// given.
+pub fn train_spec(
+    preset: &str,
+    seed: u64,
+    episodes: Option<u64>,
+    sets: Vec<String>,
+    files: TrainFiles,
+) -> Result<TrainSpec> {
+    let preset: Preset = preset.parse().map_err(LabError::invalid)?;
+    let defaults = StartFiles::default();
+    Ok(TrainSpec {
+        preset,
+        seed,
+        episodes,
+        config: files.config,
+        sets,
+        start: StartFiles {
+            params: files.params,
+            demos: files.demos.unwrap_or(defaults.demos),
+            il: files.il.unwrap_or(defaults.il),
+        },
+        out: files.out,
+        rig: None,
+    })
+}
+
+/// Why [`run_session`] returned before the run's end.
+#[derive(Debug)]
+pub enum TrainStop<E> {
+    /// The lab failed (the last checkpoint stays valid).
+    Lab(LabError),
+    /// The callback asked to stop after an episode, whose checkpoint is written.
+    Stopped(E),
+}
+
+/// The marker a stopping callback unwinds with (not a panic: no hook runs).
+struct StopAfterEpisode;
+
+/// Trains `session` to its configured end, calling `on_episode` after every episode (after its
+/// log row and checkpoint are written). When `on_episode` returns an error the run stops there
+/// and the error comes back as [`TrainStop::Stopped`]; `session` is then left at that episode.
+pub fn run_session<E>(
+    session: &mut Session,
+    mut on_episode: impl FnMut(&EpisodeLog) -> std::result::Result<(), E>,
+) -> std::result::Result<(), TrainStop<E>> {
+    let mut stop = None;
+    // `Session::run_to_end` drives the episodes; the only way out of its loop between two
+    // episodes is to unwind out of the callback. `resume_unwind` skips the panic hook, and
+    // everything the episode wrote is complete by then.
+    let outcome = catch_unwind(AssertUnwindSafe(|| {
+        session.run_to_end(|log| {
+            if let Err(e) = on_episode(log) {
+                stop = Some(e);
+                resume_unwind(Box::new(StopAfterEpisode));
+            }
+        })
+    }));
+    match outcome {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) => Err(TrainStop::Lab(e)),
+        Err(payload) if payload.is::<StopAfterEpisode>() => {
+            Err(TrainStop::Stopped(stop.expect("the callback stored its error before unwinding")))
+        }
+        Err(payload) => resume_unwind(payload),
+    }
+}
+
+/// The observation whose [`Observation::to_array`] is `a` (the channels of
+/// [`safeswim_core::OBS_CHANNELS`]; the wrench's unobserved `fy`, `mx`, `mz` are zero, which
+/// nothing downstream of the array reads).
+pub fn observation_from_array(a: &[f64; OBS_DIM]) -> Observation {
+    Observation {
+        joints: JointState { angle: JointPair::new(a[0], a[1]), velocity: JointPair::new(a[2], a[3]) },
+        phase: [a[4], a[5]],
+        wrench: Wrench { fx: a[6], fz: a[7], my: a[8], ..Wrench::default() },
+    }
+}
+
+/// The parameters of the env a run trained in: its `params.toml` with the phase clock and the
+/// reset pose of its `run.json` (what [`safeswim_lab::cmd::learning::make_env`] sets on the
+/// simulator).
+pub fn run_env_params(params: &TowingTankParams, info: &RunInfo) -> Result<TowingTankParams> {
+    let mut p = params.clone();
+    p.observation.phase_clock_hz = info.phase_clock_hz;
+    p.reset = info.reset_pose;
+    p.validate().context("the run's environment")?;
+    Ok(p)
+}
+
+/// A trained run's policy in inference mode, with what is needed to act in its env.
+pub struct TrainedPolicy {
+    root: PathBuf,
+    info: RunInfo,
+    config: PpoConfig,
+    env_params: TowingTankParams,
+    runner: PolicyRunner,
+}
+
+impl TrainedPolicy {
+    /// Loads the policy of the run in `run_dir` from its last checkpoint.
+    pub fn load(run_dir: &Path) -> Result<Self> {
+        let dir = RunDir::at(run_dir);
+        let info = dir.read_info()?;
+        let config = dir.read_config()?;
+        let params = dir.read_params()?;
+        let checkpoint = dir.checkpoint();
+        let model = ModelSnapshot::load(&checkpoint)
+            .with_context(|| format!("loading the checkpoint {}", checkpoint.display()))?;
+        let runner = model.runner()?;
+        let env_params = run_env_params(&params, &info)?;
+        Ok(TrainedPolicy { root: run_dir.to_path_buf(), info, config, env_params, runner })
+    }
+
+    /// The run directory.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// The run's `run.json`.
+    pub fn info(&self) -> &RunInfo {
+        &self.info
+    }
+
+    /// The run's learner configuration.
+    pub fn config(&self) -> &PpoConfig {
+        &self.config
+    }
+
+    /// The parameters of the env the run trained in (see [`run_env_params`]).
+    pub fn env_params(&self) -> &TowingTankParams {
+        &self.env_params
+    }
+
+    /// Starts a new episode: clears the policy's context window (its KV cache).
+    pub fn reset(&mut self) {
+        self.runner.reset();
+    }
+
+    /// The mean action for the observation `obs` ([`Observation::to_array`] order), each value
+    /// clipped to `[-1, 1]`: the action `eval` steps the env with. Feeds `obs` into the
+    /// context window, so call it once per control step.
+    pub fn act(&mut self, obs: &[f64; OBS_DIM]) -> Result<[f64; ACT_DIM]> {
+        let a = self.runner.mean_action(&observation_from_array(obs))?;
+        Ok(a.map(|v| v.clamp(-1.0, 1.0)))
+    }
+
+    /// The episode-level cycle and cost `eval` reports for an episode with lift `fz` and joint
+    /// commands `commands` (one per step): the run's cycle detection and fallback period.
+    pub fn episode_cost(&self, fz: &[f64], commands: &[JointPair]) -> EpisodeCost {
+        CostModel::new(self.config.cycle_detection, self.config.fallback_period_steps).evaluate(fz, commands)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tank::{TankConfig, TankCore};
+    use safeswim_core::Env;
+    use safeswim_lab::cmd::train::TrainPlan;
+
+    #[test]
+    fn an_observation_round_trips_through_its_array() {
+        let a = [0.1, -0.2, 0.3, -0.4, 0.5, 0.866, -1.25, 2.5, 0.0625];
+        assert_eq!(observation_from_array(&a).to_array(), a);
+        let mut env = TankCore::new(TankConfig::new(TowingTankParams::default())).unwrap();
+        env.reset(4).unwrap();
+        let obs = env.step([0.3, -0.7]).unwrap().obs;
+        assert_eq!(observation_from_array(&obs).to_array(), obs);
+    }
+
+    #[test]
+    fn unknown_presets_are_refused_by_name() {
+        let e = train_spec("acppo", 0, None, vec![], TrainFiles::default()).unwrap_err();
+        assert_eq!(e.kind(), safeswim_lab::error::ErrorKind::Invalid);
+        assert!(e.chain().contains("unknown preset \"acppo\""), "{}", e.chain());
+        let s = train_spec("cppo-pid", 2, Some(5), vec!["gamma=0.9".into()], TrainFiles::default()).unwrap();
+        assert_eq!((s.preset, s.seed, s.episodes), (Preset::CppoPid, 2, Some(5)));
+        assert_eq!(s.start, StartFiles::default());
+    }
+
+    /// A tiny run from scratch: 48-step episodes, a small network.
+    fn plan(out: &Path, episodes: u64) -> TrainPlan {
+        let mut params = TowingTankParams::default();
+        params.timing.episode_steps = 48;
+        let mut config = Preset::AcppoPidNoIl.apply(PpoConfig::default());
+        config.episodes = episodes;
+        config.seed = 5;
+        config.network.d_model = 16;
+        config.network.d_ff = 32;
+        config.network.head_hidden = 16;
+        config.network.n_heads = 2;
+        config.validate().unwrap();
+        TrainPlan {
+            preset: Preset::AcppoPidNoIl,
+            config,
+            params,
+            phase_clock_hz: 0.45,
+            reset_pose: JointPair::new(0.9, 1.5),
+            il: None,
+            rig: None,
+            out: out.to_path_buf(),
+        }
+    }
+
+    /// A run stopped by its callback after episode 1 and resumed ends where a straight run ends;
+    /// the trained policy stepped through the Python env's core reproduces `eval`'s rollout.
+    #[test]
+    fn a_stopped_run_resumes_and_its_policy_acts_as_eval_does() {
+        let tmp = tempfile::tempdir().unwrap();
+        let straight = tmp.path().join("straight");
+        let mut s = Session::start(&plan(&straight, 3)).unwrap();
+        s.set_threads(1);
+        run_session::<()>(&mut s, |_| Ok(())).unwrap();
+
+        let stopped = tmp.path().join("stopped");
+        let mut s = Session::start(&plan(&stopped, 3)).unwrap();
+        let mut seen = Vec::new();
+        let r = run_session(&mut s, |log| {
+            seen.push(log.episode);
+            if log.episode == 1 {
+                Err("stop")
+            } else {
+                Ok(())
+            }
+        });
+        assert!(matches!(r, Err(TrainStop::Stopped("stop"))));
+        assert_eq!((seen, s.episode()), (vec![0, 1], 2));
+        drop(s);
+        let mut s = Session::resume(&stopped, None).unwrap();
+        run_session::<()>(&mut s, |_| Ok(())).unwrap();
+        let read = |d: &Path| std::fs::read(d.join("checkpoint.ckpt")).unwrap();
+        assert!(read(&straight) == read(&stopped), "the resumed run's checkpoint differs");
+
+        let (_, _, report) = safeswim_lab::cmd::eval::evaluate_run(&straight, 2, 9, None).unwrap();
+        let mut policy = TrainedPolicy::load(&straight).unwrap();
+        // The Python env's core, built from the policy's parameters as `Policy.make_env` builds
+        // it (their TOML text), against the lab's env for `eval`.
+        let text = policy.env_params().to_toml_string();
+        let params = TowingTankParams::from_toml_str(&text, "env").unwrap();
+        assert_eq!(&params, policy.env_params());
+        let mut lab_env = safeswim_lab::cmd::learning::make_env(
+            &policy.env_params().clone(),
+            policy.info().phase_clock_hz,
+            policy.info().reset_pose,
+        )
+        .unwrap();
+        for (i, rollout) in report.rollouts.iter().enumerate() {
+            let seed = safeswim_learn::eval::eval_env_seed(9, i);
+            assert_eq!(rollout.env_seed, seed);
+            let mut env = TankCore::new(TankConfig::new(params.clone())).unwrap();
+            policy.reset();
+            let mut obs = env.reset(seed).unwrap();
+            assert_eq!(obs, lab_env.reset(seed).unwrap().to_array(), "rollout {i}: reset");
+            let (mut reward, mut fz, mut commands) = (0.0, vec![], vec![]);
+            loop {
+                let a = policy.act(&obs).unwrap();
+                let s = env.step(a).unwrap();
+                assert_eq!(s.obs, lab_env.step(JointPair::new(a[0], a[1])).unwrap().observation.to_array());
+                reward += s.reward;
+                fz.push(s.filtered[2]);
+                commands.push(JointPair::new(s.command[0], s.command[1]));
+                obs = s.obs;
+                if s.truncated || s.terminated {
+                    break;
+                }
+            }
+            let cost = policy.episode_cost(&fz, &commands);
+            assert_eq!(fz.len(), rollout.steps);
+            assert_eq!(reward, rollout.episode_reward, "rollout {i}: reward");
+            assert_eq!(cost.average(), rollout.average_cost, "rollout {i}: average cost");
+            assert_eq!(cost.period_steps, rollout.cycle_length, "rollout {i}: cycle");
+        }
+    }
+}
