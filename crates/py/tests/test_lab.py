@@ -16,6 +16,7 @@ import re
 import shutil
 import signal
 import subprocess
+import sys
 import threading
 from types import SimpleNamespace
 
@@ -66,7 +67,8 @@ def inputs(tmp_path_factory, cli):
     short = root / "short.toml"
     short.write_text(re.sub(r"(?m)^episode_steps = \d+$", "episode_steps = 48", text, count=1))
     assert "episode_steps = 48" in short.read_text()
-    _run([cli, "bf-search", "-q", "--samples", "12", "--seconds", "3", "--top", "4", "--demos", "2", "--out", root / "bf"])
+    bf = ["bf-search", "-q", "--samples", "12", "--seconds", "3", "--top", "4", "--demos", "2", "--out", root / "bf"]
+    _run([cli, *bf])
     imitate = [cli, "imitate", "-q", "--demos", root / "bf" / "demonstrations.json", "--out", root / "il"]
     _run(imitate + [a for s in SMALL for a in ("--set", s)])
     return SimpleNamespace(
@@ -251,3 +253,32 @@ def test_bad_input_raises_one_line_python_errors(tmp_path, inputs, py_run):
         policy.act(np.zeros(8))
     with pytest.raises(ValueError, match="finite"):
         policy.act(np.full(9, np.nan))
+
+
+def test_the_example_runs_top_to_bottom(tmp_path, cli):
+    example = pathlib.Path(__file__).resolve().parents[1] / "examples" / "train_and_act.py"
+    env = dict(os.environ, SAFESWIM_BIN=str(cli), SAFESWIM_EXAMPLE_DIR=str(tmp_path / "example"))
+    for _ in range(2):  # the second time resumes the finished run
+        p = subprocess.run([sys.executable, example], cwd=tmp_path, env=env, capture_output=True, text=True)
+        assert p.returncode == 0, p.stdout + p.stderr
+        assert "eval rollout: reward" in p.stdout
+
+
+def test_float64_observations_are_the_float32_ones_unrounded():
+    from gymnasium.utils.env_checker import check_env
+
+    wide, narrow = safeswim.TowingTankEnv(dtype=np.float64), safeswim.TowingTankEnv()
+    check_env(wide, skip_render_check=True)
+    a, _ = wide.reset(seed=7)
+    b, _ = narrow.reset(seed=7)
+    for _ in range(5):
+        assert a.dtype == np.float64 and b.dtype == np.float32 and wide.observation_space.contains(a)
+        assert np.array_equal(a.astype(np.float32), b)
+        a, *_ = wide.step([0.4, -0.3])
+        b, *_ = narrow.step([0.4, -0.3])
+    same = safeswim.TowingTankEnv(params_toml=wide.params_toml, dtype=np.float64)
+    assert same.params_toml == wide.params_toml
+    with pytest.raises(ValueError, match="not both"):
+        safeswim.TowingTankEnv(params_toml=wide.params_toml, params_file="x.toml")
+    with pytest.raises(ValueError, match="float32 or float64"):
+        safeswim.TowingTankEnv(dtype=np.int32)
