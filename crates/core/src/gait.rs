@@ -162,6 +162,24 @@ impl SinusoidalGait {
         Ok(())
     }
 
+    /// A gait known to make strong thrust on the towing tank (a mean of about 0.29 N at the
+    /// default tow speed of 0.15 m/s), shared as a fixture by tests, benches and examples:
+    /// A_H = π/3, A_K = π/4, f = 0.6 Hz, φ = π, θ_H0 = π/4, θ_K0 = π.
+    ///
+    /// It lies in [`GaitSpace::paper`], on the upper bounds of both amplitudes, the frequency
+    /// and the phase and on the lower bound of the hip offset; the knee swings about π, a
+    /// straight knee.
+    pub const fn strong_thrust() -> Self {
+        SinusoidalGait {
+            amp_hip: PI / 3.0,
+            amp_knee: PI / 4.0,
+            freq_hz: 0.6,
+            phase: PI,
+            offset_hip: PI / 4.0,
+            offset_knee: PI,
+        }
+    }
+
     /// The parameters in [`GAIT_PARAMETERS`] order.
     pub const fn to_array(&self) -> [f64; 6] {
         [self.amp_hip, self.amp_knee, self.freq_hz, self.phase, self.offset_hip, self.offset_knee]
@@ -523,6 +541,21 @@ mod tests {
         let pinned = GaitSpace { freq_hz: Interval::new(0.5, 0.5), ..space };
         pinned.validate().unwrap();
         assert!(pinned.sample_lhs(20, 1).iter().all(|g| g.freq_hz == 0.5));
+    }
+
+    #[test]
+    fn the_strong_thrust_gait_lies_in_the_paper_space_and_validates() {
+        let g = SinusoidalGait::strong_thrust();
+        g.validate().unwrap();
+        let space = GaitSpace::paper();
+        assert!(space.contains(&g));
+        // Amplitudes, frequency and phase on their upper bounds, the hip offset on its lower.
+        let top = |iv: Interval| iv.max;
+        assert_eq!(
+            [g.amp_hip, g.amp_knee, g.freq_hz, g.phase],
+            [space.amp_hip, space.amp_knee, space.freq_hz, space.phase].map(top)
+        );
+        assert_eq!(g.offset_hip, space.offset_hip.min);
     }
 
     #[test]

@@ -8,19 +8,11 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughpu
 use safeswim_core::gait::SinusoidalGait;
 use safeswim_core::JointPair;
 use safeswim_sim::{Quadruped, QuadrupedParams, TowingTankParams};
-use std::f64::consts::PI;
 use std::hint::black_box;
 
 fn trial(c: &mut Criterion) {
     let limb = TowingTankParams::default();
-    let g = SinusoidalGait {
-        amp_hip: PI / 3.0,
-        amp_knee: PI / 4.0,
-        freq_hz: 0.6,
-        phase: PI,
-        offset_hip: PI / 4.0,
-        offset_knee: PI,
-    };
+    let g = SinusoidalGait::strong_thrust();
     let half = 0.5 / g.freq_hz;
     let setpoints: Vec<[JointPair; 4]> = (0..=120)
         .map(|k| {

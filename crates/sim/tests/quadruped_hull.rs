@@ -275,14 +275,7 @@ fn ideal_fluid_keeps_kinetic_energy_and_the_reduced_munk_moment_does_not() {
 /// Whole trials with a thrust gait, state bits per step.
 fn trial_bits(p: QuadrupedParams) -> Vec<Vec<u64>> {
     let limb = TowingTankParams::default();
-    let g = SinusoidalGait {
-        amp_hip: PI / 3.0,
-        amp_knee: PI / 4.0,
-        freq_hz: 0.6,
-        phase: PI,
-        offset_hip: PI / 4.0,
-        offset_knee: PI,
-    };
+    let g = SinusoidalGait::strong_thrust();
     let half = 0.5 / g.freq_hz;
     let set = |t: f64| {
         let (a, b) = (limb.limits.clamp(g.angles(t)), limb.limits.clamp(g.angles(t + half)));

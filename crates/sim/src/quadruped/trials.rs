@@ -8,19 +8,6 @@ use safeswim_core::gait::SinusoidalGait;
 use safeswim_core::JointPair;
 use std::f64::consts::PI;
 
-/// The towing tank's brute-force optimum region: the paper's upper bounds of A_H, A_K and f
-/// with φ = π (mean thrust ≈ 0.29 N on the tank at 0.15 m/s).
-fn thrust_gait() -> SinusoidalGait {
-    SinusoidalGait {
-        amp_hip: PI / 3.0,
-        amp_knee: PI / 4.0,
-        freq_hz: 0.6,
-        phase: PI,
-        offset_hip: PI / 4.0,
-        offset_knee: PI,
-    }
-}
-
 fn quad(body: QuadrupedParams) -> (TowingTankParams, Quadruped) {
     let limb = TowingTankParams::default();
     let q = Quadruped::new(&limb, body).unwrap();
@@ -101,7 +88,7 @@ fn a_small_roll_and_pitch_are_righted() {
 #[test]
 fn mirrored_gaits_give_mirrored_motion() {
     let (limb, mut q) = quad(QuadrupedParams::default());
-    let a = thrust_gait();
+    let a = SinusoidalGait::strong_thrust();
     let b = SinusoidalGait { amp_hip: 0.6, phase: 2.2, ..a };
     let left_a = run(&mut q, &limb, &a, &b, 0.0, 120);
     let left_b = run(&mut q, &limb, &b, &a, 0.0, 120);
@@ -122,7 +109,7 @@ fn mirrored_gaits_give_mirrored_motion() {
 /// this seeds (see docs/decisions.md).
 #[test]
 fn a_thrust_gait_swims_forward() {
-    let g = thrust_gait();
+    let g = SinusoidalGait::strong_thrust();
     let (limb, mut q) = quad(QuadrupedParams::default());
     let tank = evaluate_gait(&limb, &g, 400, 0).unwrap();
     assert!(tank.mean_thrust > 0.1, "the gait should make thrust on the tank: {tank:?}");
@@ -152,7 +139,7 @@ fn a_thrust_gait_swims_forward() {
 /// swims straight) it ends against the far wall.
 #[test]
 fn walls_stop_the_robot() {
-    let g = thrust_gait();
+    let g = SinusoidalGait::strong_thrust();
     for (shift, far_wall) in [(0.5 / g.freq_hz, false), (0.0, true)] {
         let (limb, mut q) = quad(QuadrupedParams::default());
         q.reset_exact(setpoints(&limb, &g, &g, shift, 0.0)).unwrap();
@@ -180,7 +167,7 @@ fn bits(s: &QuadStep) -> Vec<u64> {
 }
 
 fn seeded_run(q: &mut Quadruped, limb: &TowingTankParams, seed: u64) -> (QuadState, Vec<Vec<u64>>) {
-    let g = thrust_gait();
+    let g = SinusoidalGait::strong_thrust();
     let shift = 0.5 / g.freq_hz;
     let start = q.reset(seed, setpoints(limb, &g, &g, shift, 0.0)).unwrap();
     let traj = (1..=60).map(|k| bits(&q.step(setpoints(limb, &g, &g, shift, k as f64 / 20.0)).unwrap())).collect();
@@ -311,7 +298,7 @@ fn steady_current(mean: [f64; 3]) -> super::TankCurrentParams {
 /// the positions are shifted by V·t (Galilean invariance).
 #[test]
 fn swimming_in_a_uniform_current_is_swimming_in_still_water_carried_along() {
-    let g = thrust_gait();
+    let g = SinusoidalGait::strong_thrust();
     let shift = 0.5 / g.freq_hz;
     let v = [0.05, 0.02, 0.0];
     let (limb, mut still) = quad(QuadrupedParams::default());
@@ -361,7 +348,7 @@ fn a_current_of_zero_speed_changes_nothing() {
 /// turns in it, and the mirrored shear turns it the mirrored way.
 #[test]
 fn a_sheared_current_turns_the_robot_and_its_mirror_the_other_way() {
-    let g = thrust_gait();
+    let g = SinusoidalGait::strong_thrust();
     let sheared = |shear: f64| super::TankCurrentParams {
         enabled: true,
         mean: [0.05, 0.0, 0.0],
