@@ -107,7 +107,7 @@ fn main() -> ExitCode {
         Command::Animate(a) => cmd::animate::run(a).map_err(Into::into),
         Command::Calibrate(a) => cmd::calibrate::run(a).map_err(Into::into),
         Command::Robustness(a) => cmd::robustness::run(a).map_err(Into::into),
-        Command::Sweep(a) => cmd::sweep::run(a).map_err(Into::into),
+        Command::Sweep(a) => cmd::sweep::run(a),
         Command::PidPlant(a) => cmd::pid_plant::run(a).map_err(Into::into),
         Command::Rig(a) => cmd::rig::run(a).map_err(Into::into),
     };

@@ -12,8 +12,9 @@
 //! tunnel.
 
 use super::manifest::Sweep;
-use super::task::{episode_bar, episodes_done};
+use super::task::{episodes_done, start_episodes};
 use crate::error::{bail, Context, Result};
+use crate::progress::Progress;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -209,14 +210,14 @@ pub fn follow(
     client: &RayClient,
     subs: &[Submission],
     poll: Duration,
-    show: bool,
+    progress: &dyn Progress,
 ) -> Result<Vec<(usize, String, String)>> {
-    let bar = episode_bar(sweep, show);
+    start_episodes(sweep, progress);
     let mut open: Vec<&Submission> = subs.iter().collect();
     let mut bad = Vec::new();
     let mut misses = 0;
     while !open.is_empty() {
-        bar.set_position(episodes_done(sweep));
+        progress.set_position(episodes_done(sweep));
         let mut still = Vec::new();
         for s in open {
             match client.status(&s.submission_id) {
@@ -234,7 +235,7 @@ pub fn follow(
                 Err(e) => {
                     misses += 1;
                     if misses >= 10 {
-                        bar.finish_and_clear();
+                        progress.finish();
                         return Err(e.context("lost the Ray job server; the jobs go on: check with `sweep status`"));
                     }
                     still.push(s);
@@ -242,13 +243,13 @@ pub fn follow(
             }
         }
         open = still;
-        bar.set_message(format!("{} runs, {} Ray jobs open", sweep.variants.len(), open.len()));
+        progress.message(&format!("episodes of {} runs, {} Ray jobs open", sweep.variants.len(), open.len()));
         if !open.is_empty() {
             std::thread::sleep(poll);
         }
     }
-    bar.set_position(episodes_done(sweep));
-    bar.finish_and_clear();
+    progress.set_position(episodes_done(sweep));
+    progress.finish();
     Ok(bad)
 }
 

@@ -9,8 +9,9 @@
 //! read from its run directory either way.
 
 use super::manifest::{SlurmSettings, Sweep};
-use super::task::{episode_bar, episodes_done};
+use super::task::{episodes_done, start_episodes};
 use crate::error::{bail, Context, Result};
+use crate::progress::Progress;
 use safeswim_core::io::write_atomic;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -172,12 +173,12 @@ pub fn live(sweep: &Sweep) -> Result<(Vec<SlurmJob>, Vec<usize>)> {
 /// Polls the queue every `poll` until every job of `jobs` has left it, with a progress bar of
 /// the sweep's episodes. A queue that cannot be read for ten polls in a row is an error (the
 /// tasks go on).
-pub fn follow(sweep: &Sweep, jobs: &[SlurmJob], poll: Duration, show: bool) -> Result<()> {
-    let bar = episode_bar(sweep, show);
+pub fn follow(sweep: &Sweep, jobs: &[SlurmJob], poll: Duration, progress: &dyn Progress) -> Result<()> {
+    start_episodes(sweep, progress);
     let mut misses = 0;
     let mut open: Vec<&SlurmJob> = jobs.iter().collect();
     while !open.is_empty() {
-        bar.set_position(episodes_done(sweep));
+        progress.set_position(episodes_done(sweep));
         let mut still = Vec::new();
         let (mut running, mut waiting) = (0, 0);
         for job in open {
@@ -199,7 +200,7 @@ pub fn follow(sweep: &Sweep, jobs: &[SlurmJob], poll: Duration, show: bool) -> R
                 Err(e) => {
                     misses += 1;
                     if misses >= 10 {
-                        bar.finish_and_clear();
+                        progress.finish();
                         return Err(e.context(format!(
                             "lost track of job {}; its tasks go on: check with `sweep status`",
                             job.job_id
@@ -210,13 +211,14 @@ pub fn follow(sweep: &Sweep, jobs: &[SlurmJob], poll: Duration, show: bool) -> R
             }
         }
         open = still;
-        bar.set_message(format!("{} runs; Slurm: {running} running, {waiting} queued", sweep.variants.len()));
+        progress
+            .message(&format!("episodes of {} runs; Slurm: {running} running, {waiting} queued", sweep.variants.len()));
         if !open.is_empty() {
             std::thread::sleep(poll);
         }
     }
-    bar.set_position(episodes_done(sweep));
-    bar.finish_and_clear();
+    progress.set_position(episodes_done(sweep));
+    progress.finish();
     Ok(())
 }
 

@@ -4,7 +4,6 @@ use super::manifest::{Sweep, Variant};
 use super::state::{self, Claim, Status, STALE_AFTER};
 use crate::error::{bail, Context, Result};
 use crate::progress::Progress;
-use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::io::Write;
 use std::time::{Duration, Instant};
@@ -64,18 +63,6 @@ pub fn append_log(path: &std::path::Path, line: &str) {
     }
 }
 
-/// Progress over a sweep: episodes trained of all variants.
-pub fn episode_bar(sweep: &Sweep, show: bool) -> ProgressBar {
-    let total: u64 = sweep.variants.iter().map(|v| v.episodes).sum();
-    let bar = if show { ProgressBar::new(total) } else { ProgressBar::hidden() };
-    bar.set_style(
-        ProgressStyle::with_template("[{elapsed_precise}] {bar:40} {pos}/{len} episodes of {msg} (eta {eta})")
-            .expect("valid template"),
-    );
-    bar.set_message(format!("{} runs", sweep.variants.len()));
-    bar
-}
-
 /// Starts `progress` on a sweep: its length is every variant's episodes, its position the
 /// episodes already trained, its message the number of runs.
 pub fn start_episodes(sweep: &Sweep, progress: &dyn Progress) {
@@ -119,8 +106,8 @@ pub fn run_local(sweep: &Sweep, pool: &rayon::ThreadPool, progress: &dyn Progres
 }
 
 /// `sweep task MANIFEST INDEX`: the unit a cluster job runs; `via` names the job (else Slurm's
-/// job id when there is one).
-pub fn run_task(sweep: &Sweep, index: usize, threads: usize, via: Option<&str>) -> Result<()> {
+/// job id when there is one). Returns the variant, done.
+pub fn run_task<'a>(sweep: &'a Sweep, index: usize, threads: usize, via: Option<&str>) -> Result<&'a Variant> {
     let v = sweep
         .variants
         .get(index)
@@ -137,10 +124,7 @@ pub fn run_task(sweep: &Sweep, index: usize, threads: usize, via: Option<&str>) 
     tracing::info!(index, id = %v.id, dir = %v.dir.display(), "training {}", v.label());
     train_variant(sweep, v, &via, threads, || {})?;
     match state::status(&v.dir, STALE_AFTER) {
-        Status::Done => {
-            println!("variant {index} ({}) done: {}", v.id, v.dir.display());
-            Ok(())
-        }
+        Status::Done => Ok(v),
         other => bail!("variant {index} ended {} instead of done", other.word()),
     }
 }
