@@ -105,7 +105,7 @@ fn main() -> ExitCode {
         Command::Swim(a) => cmd::swim::run(a).map_err(Into::into),
         Command::Reproduce(a) => cmd::reproduce::run(a).map_err(Into::into),
         Command::Animate(a) => cmd::animate::run(a).map_err(Into::into),
-        Command::Calibrate(a) => cmd::calibrate::run(a).map_err(Into::into),
+        Command::Calibrate(a) => cmd::calibrate::run(a),
         Command::Robustness(a) => cmd::robustness::run(a).map_err(Into::into),
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::PidPlant(a) => cmd::pid_plant::run(a).map_err(Into::into),

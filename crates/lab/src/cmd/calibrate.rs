@@ -1,177 +1,121 @@
 //! `safeswim calibrate`: fit the towing-tank simulator to recorded episodes.
 
+use crate::error::{bail, Context, Result};
 use crate::inputs::load_params;
 use crate::output::{ensure_dir, write_json};
 use crate::plot::{write_panels, Panel, Series, PALETTE};
+use crate::progress::Progress;
 use crate::report::{Block, Document};
-use crate::error::{bail, Context, Result};
-use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use safeswim_core::io::write_atomic;
 use safeswim_sim::calibrate::log::{read_episodes, CHANNELS, FIRST_FORCE};
 use safeswim_sim::calibrate::{self, Calibration, CalibrationConfig, Stage};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-/// Options of `safeswim calibrate`.
-#[derive(Debug, Args)]
-pub struct CalibrateArgs {
-    /// Episode logs: rig CSVs (`RUN_DIR/rig-log/`) or `safeswim sim` `timeseries.csv` files, or
-    /// directories of them (every `*.csv`, in name order). The logged joint commands are replayed
-    /// through the simulator and its joint angles and filtered fx, fz, my fitted to the logged ones.
-    #[arg(long, required = true, num_args = 1..)]
+/// What a calibration fits and where it writes.
+#[derive(Debug, Clone)]
+pub struct CalibrateOptions {
+    /// Episode logs (rig CSVs or `sim` time series), or directories of them.
     pub logs: Vec<PathBuf>,
-    /// Parameter file to start from (and whose other values the calibrated file keeps); the
-    /// embedded default when omitted.
-    #[arg(long)]
+    /// Parameter file to start from; the embedded default when `None`.
     pub params: Option<PathBuf>,
-    /// Comma-separated knobs to fit: dotted keys of the parameter file that have calibration
-    /// bounds (e.g. `hydro.folding.factor`) or the scale factors `hydro.wagner.time_scale`,
-    /// `servo.stall_torque_scale`, `servo.no_load_speed_scale`, `servo.position_gain_scale`.
-    /// Default (8): the normal-force level (`hydro.coefficients.drag_mean`, or `normal_max` for a
-    /// flat plate), `hydro.folding.factor`, `hydro.folding.time_constant`,
-    /// `hydro.added_mass.coefficient` and the four scale factors.
-    #[arg(long, value_delimiter = ',')]
+    /// Knobs to fit (dotted keys or scale names); the default set when empty.
     pub fit: Vec<String>,
-    /// Hold out every k-th episode for validation (0: none; the fit is then checked on its own
-    /// training episodes).
-    #[arg(long, default_value_t = 5)]
+    /// Hold out every k-th episode for validation (0: none).
     pub holdout: usize,
     /// Replays of the training set CMA-ES may spend.
-    #[arg(long, default_value_t = 1000)]
     pub max_evals: usize,
-    /// Bootstrap resamples of the training episodes for the 95 % intervals.
-    #[arg(long, default_value_t = 200)]
+    /// Bootstrap resamples for the 95 % intervals.
     pub bootstrap: usize,
-    /// Seconds at the start of each episode left out while the replay settles.
-    #[arg(long, default_value_t = 1.0)]
+    /// Seconds left out at the start of each episode.
     pub warmup: f64,
     /// Seed of CMA-ES and the bootstrap.
-    #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Write calibrated.toml even when the fit reports itself unidentifiable.
-    #[arg(long)]
-    pub force: bool,
-    /// No progress bar.
-    #[arg(long)]
-    pub no_progress: bool,
-    /// Output directory: calibrated.toml, fit_report.{json,md,html}, fit_traces.svg.
-    #[arg(long)]
+    /// Output directory.
     pub out: PathBuf,
 }
 
-/// Runs the command.
-pub fn run(args: &CalibrateArgs) -> Result<()> {
-    if !(args.warmup.is_finite() && args.warmup >= 0.0) {
-        bail!("--warmup must be a non-negative number of seconds, got {}", args.warmup);
+/// A finished fit whose report is written; [`Fitted::write_params`] writes its parameters.
+#[derive(Debug, Clone)]
+pub struct Fitted {
+    /// The calibration.
+    pub fit: Calibration,
+    /// Wall time of the fit (s).
+    pub seconds: f64,
+    /// Output directory.
+    pub out: PathBuf,
+}
+
+/// Fits the simulator to the logs of `opts` and writes `fit_report.{json,md,html}` and
+/// `fit_traces.svg`; the fit's stages go to `progress`.
+pub fn fit(opts: &CalibrateOptions, progress: &dyn Progress) -> Result<Fitted> {
+    if !(opts.warmup.is_finite() && opts.warmup >= 0.0) {
+        bail!("--warmup must be a non-negative number of seconds, got {}", opts.warmup);
     }
-    let base = load_params(args.params.as_deref())?;
-    let episodes = read_episodes(&args.logs)?;
+    let base = load_params(opts.params.as_deref())?;
+    let episodes = read_episodes(&opts.logs)?;
     let cfg = CalibrationConfig {
-        keys: args.fit.iter().map(|k| k.trim().to_string()).filter(|k| !k.is_empty()).collect(),
-        holdout_every: args.holdout,
-        warmup_s: args.warmup,
-        max_evaluations: args.max_evals,
-        bootstrap: args.bootstrap,
-        seed: args.seed,
+        keys: opts.fit.iter().map(|k| k.trim().to_string()).filter(|k| !k.is_empty()).collect(),
+        holdout_every: opts.holdout,
+        warmup_s: opts.warmup,
+        max_evaluations: opts.max_evals,
+        bootstrap: opts.bootstrap,
+        seed: opts.seed,
         ..CalibrationConfig::default()
     };
-    let bar = if args.no_progress { ProgressBar::hidden() } else { ProgressBar::new(1) };
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg:<24} {bar:40} {pos}/{len}")
-            .expect("valid template"),
-    );
+    progress.start(0);
     let last = Mutex::new(None);
-    let progress = |stage: Stage, done: usize, total: usize| {
-        let mut last = last.lock().expect("progress lock");
+    let on_stage = |stage: Stage, done: usize, total: usize| {
+        let mut last = last.lock().unwrap_or_else(|e| e.into_inner());
         if *last != Some(stage) {
             *last = Some(stage);
-            bar.set_message(match stage {
+            progress.message(match stage {
                 Stage::LeastSquares => "1/3 least squares",
                 Stage::Cmaes => "2/3 CMA-ES evaluations",
                 Stage::Polish => "3/3 Gauss–Newton polish",
             });
-            bar.set_length(total as u64);
+            progress.set_length(total as u64);
         }
-        bar.set_position(done as u64);
+        progress.set_position(done as u64);
     };
     let started = std::time::Instant::now();
-    let fit = calibrate::calibrate(&base, &episodes, &cfg, &progress).context("calibration failed")?;
-    bar.finish_and_clear();
+    let fit = calibrate::calibrate(&base, &episodes, &cfg, &on_stage).context("calibration failed")?;
+    progress.finish();
     let seconds = started.elapsed().as_secs_f64();
 
-    ensure_dir(&args.out)?;
+    ensure_dir(&opts.out)?;
     let mut json = serde_json::to_value(&fit)?;
     json["seconds"] = serde_json::json!(seconds);
-    json["base_params"] = serde_json::json!(args.params.as_ref().map(|p| p.display().to_string()));
-    write_json(&args.out.join("fit_report.json"), &json)?;
-    write_traces(&args.out.join("fit_traces.svg"), &fit)?;
-    report(&fit, seconds).write(&args.out, "fit_report")?;
-    print_summary(&fit, seconds);
-    let toml_path = args.out.join("calibrated.toml");
-    if fit.identifiable || args.force {
-        let text = format!(
-            "# Calibrated by `safeswim calibrate` from {} episodes; see fit_report.json.\n{}",
-            fit.train.len() + fit.validation.len(),
-            fit.params.to_toml_string()
-        );
-        write_atomic(&toml_path, text.as_bytes()).with_context(|| format!("writing {}", toml_path.display()))?;
-        println!(
-            "wrote {}/{{calibrated.toml, fit_report.json, fit_report.md, fit_report.html, fit_traces.svg}}",
-            args.out.display()
-        );
-        Ok(())
-    } else {
-        // A stale calibrated.toml from an earlier run must not pass for this fit's result.
-        let _ = std::fs::remove_file(&toml_path);
-        bail!(
-            "the fit is not identifiable, so no calibrated.toml was written (see {}/fit_report.html; \
-             --force writes it anyway):\n  - {}",
-            args.out.display(),
-            fit.problems.join("\n  - ")
-        )
-    }
+    json["base_params"] = serde_json::json!(opts.params.as_ref().map(|p| p.display().to_string()));
+    write_json(&opts.out.join("fit_report.json"), &json)?;
+    write_traces(&opts.out.join("fit_traces.svg"), &fit)?;
+    report(&fit, seconds).write(&opts.out, "fit_report")?;
+    Ok(Fitted { fit, seconds, out: opts.out.clone() })
 }
 
-fn print_summary(fit: &Calibration, seconds: f64) {
-    println!(
-        "calibrated on {} episodes, validated on {} ({} replays of the training set, {seconds:.1} s)",
-        fit.train.len(),
-        fit.validation.len(),
-        fit.evaluations
-    );
-    println!("{:<36} {:>10} {:>10} {:>23}  status", "parameter", "base", "fitted", "95 % interval");
-    for k in &fit.knobs {
-        let status = if k.identified {
-            "ok"
-        } else if k.at_bound {
-            "AT BOUND"
+impl Fitted {
+    /// Writes `calibrated.toml` when the fit is identifiable or `force` is set, and returns
+    /// its path; otherwise removes a stale one and refuses with the fit's problems.
+    pub fn write_params(&self, force: bool) -> Result<PathBuf> {
+        let (fit, out) = (&self.fit, &self.out);
+        let toml_path = out.join("calibrated.toml");
+        if fit.identifiable || force {
+            let text = format!(
+                "# Calibrated by `safeswim calibrate` from {} episodes; see fit_report.json.\n{}",
+                fit.train.len() + fit.validation.len(),
+                fit.params.to_toml_string()
+            );
+            write_atomic(&toml_path, text.as_bytes()).with_context(|| format!("writing {}", toml_path.display()))?;
+            Ok(toml_path)
         } else {
-            "POORLY DETERMINED"
-        };
-        println!(
-            "{:<36} {:>10.4} {:>10.4} [{:>10.4}, {:>10.4}]  {status}",
-            k.key, k.base, k.value, k.ci95[0], k.ci95[1]
-        );
-    }
-    for b in &fit.bias {
-        println!(
-            "{:<36} {:>10} {:>10.4} [{:>10.4}, {:>10.4}]",
-            format!("sensor bias {}", b.channel),
-            "",
-            b.value,
-            b.ci95[0],
-            b.ci95[1]
-        );
-    }
-    println!("{:<8} {:>14} {:>14}", "channel", "held-out R² base", "calibrated");
-    for c in &fit.channels {
-        println!("{:<8} {:>14.3} {:>14.3}", c.channel, c.validation_base.r2, c.validation.r2);
-    }
-    if !fit.identifiable {
-        println!("NOT IDENTIFIABLE:");
-        for p in &fit.problems {
-            println!("  - {p}");
+            // A stale calibrated.toml from an earlier run must not pass for this fit's result.
+            let _ = std::fs::remove_file(&toml_path);
+            bail!(
+                "the fit is not identifiable, so no calibrated.toml was written (see {}/fit_report.html; \
+                 --force writes it anyway):\n  - {}",
+                out.display(),
+                fit.problems.join("\n  - ")
+            )
         }
     }
 }
