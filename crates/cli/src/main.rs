@@ -66,6 +66,9 @@ enum Command {
     /// Evaluate trained runs over a sweep of perturbations (current, turbulence, coefficients,
     /// servo derating, sensor noise, delays, dropped observations): per method and level the
     /// reward, violation rate, mean cost and its CVaR 0.9, as JSON, a report and SVG curves.
+    ///
+    /// Writes robustness.json, robustness.md/.html, robustness_violation.svg and
+    /// robustness_reward.svg into --out (runs/robustness when omitted).
     Robustness(cmd::robustness::RobustnessArgs),
     /// Experiment sweeps from one manifest (axes over presets, seeds, parameter files and any
     /// learner setting): plan, run locally, as a Slurm job array or as Ray jobs, status from the
@@ -106,7 +109,7 @@ fn main() -> ExitCode {
         Command::Reproduce(a) => cmd::reproduce::run(a).map_err(Into::into),
         Command::Animate(a) => cmd::animate::run(a).map_err(Into::into),
         Command::Calibrate(a) => cmd::calibrate::run(a),
-        Command::Robustness(a) => cmd::robustness::run(a).map_err(Into::into),
+        Command::Robustness(a) => cmd::robustness::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::PidPlant(a) => cmd::pid_plant::run(a).map_err(Into::into),
         Command::Rig(a) => cmd::rig::run(a).map_err(Into::into),

@@ -7,13 +7,12 @@
 //! any active constraint's average cost exceeds its limit), the mean lift cost and its CVaR₀.₉.
 
 use crate::cmd::learning::make_env;
+use crate::error::{bail, Context, Result};
 use crate::output::{ensure_dir, write_json};
 use crate::plot::{write_panels, Panel, Series, PALETTE};
+use crate::progress::Progress;
 use crate::report::{Block, Document};
 use crate::run_dir::{RunDir, RunInfo};
-use crate::error::{bail, Context, Result};
-use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use safeswim_core::perturb::{Perturbation, Perturbed};
 use safeswim_core::stats::cvar;
@@ -29,23 +28,24 @@ use std::path::{Path, PathBuf};
 /// The embedded default sweep.
 pub const DEFAULT_SPEC: &str = include_str!("../../robustness/default.toml");
 
-/// Options of `safeswim robustness`.
-#[derive(Debug, Args)]
-pub struct RobustnessArgs {
-    /// Run directories written by `safeswim train` (runs of the same preset are pooled).
-    #[arg(required = true, num_args = 1..)]
+/// Which runs a robustness sweep evaluates, over which spec, and where it writes.
+#[derive(Debug, Clone)]
+pub struct RobustnessOptions {
+    /// Run directories (runs of the same preset are pooled).
     pub runs: Vec<PathBuf>,
-    /// Sweep spec (TOML; see `crates/lab/robustness/default.toml`); the embedded default when
-    /// omitted.
-    #[arg(long)]
+    /// Sweep spec (TOML); the embedded default when `None`.
     pub spec: Option<PathBuf>,
-    /// Output directory: robustness.json, robustness.md/.html, robustness_violation.svg,
-    /// robustness_reward.svg.
-    #[arg(long, default_value = "runs/robustness")]
+    /// Output directory.
     pub out: PathBuf,
-    /// No progress bar.
-    #[arg(long)]
-    pub no_progress: bool,
+}
+
+/// What a robustness sweep found.
+#[derive(Debug, Clone)]
+pub struct RobustnessSummary {
+    /// Per method and level of every axis, in (axis, level, method) order.
+    pub methods: Vec<MethodLevel>,
+    /// Output directory.
+    pub out: PathBuf,
 }
 
 /// The kinds of perturbation an axis can sweep.
@@ -281,8 +281,9 @@ fn load_run(dir: &Path, method: Option<&str>) -> Result<Run> {
     })
 }
 
-/// Evaluates `runs` over `spec`; returns the per-run and per-method results.
-fn sweep(runs: &[Run], spec: &Spec, bar: &ProgressBar) -> Result<(Vec<RunLevel>, Vec<MethodLevel>)> {
+/// Evaluates `runs` over `spec`, one unit of `progress` per run and level; returns the per-run
+/// and per-method results.
+fn sweep(runs: &[Run], spec: &Spec, progress: &dyn Progress) -> Result<(Vec<RunLevel>, Vec<MethodLevel>)> {
     // Every level of every axis must make a valid parameter set for every run before anything runs.
     let mut jobs = Vec::new();
     for (ai, axis) in spec.axes.iter().enumerate() {
@@ -294,7 +295,7 @@ fn sweep(runs: &[Run], spec: &Spec, bar: &ProgressBar) -> Result<(Vec<RunLevel>,
             }
         }
     }
-    bar.set_length(jobs.len() as u64);
+    progress.start(jobs.len() as u64);
     let results: Vec<RunLevel> = jobs
         .par_iter()
         .map(|(ai, li, ri, p, q)| -> Result<RunLevel> {
@@ -311,7 +312,7 @@ fn sweep(runs: &[Run], spec: &Spec, bar: &ProgressBar) -> Result<(Vec<RunLevel>,
                 run.cfg.fallback_period_steps,
             )
             .with_context(|| format!("evaluating {} on axis {:?}", run.dir.display(), spec.axes[*ai].name))?;
-            bar.inc(1);
+            progress.advance(1);
             Ok(RunLevel {
                 axis: *ai,
                 level: *li,
@@ -322,6 +323,7 @@ fn sweep(runs: &[Run], spec: &Spec, bar: &ProgressBar) -> Result<(Vec<RunLevel>,
             })
         })
         .collect::<Result<_>>()?;
+    progress.finish();
     // Runs of one preset pooled, in (axis, level, method) order.
     let mut pooled: BTreeMap<(usize, usize, String), RunLevel> = BTreeMap::new();
     for (r, job) in results.iter().zip(&jobs) {
@@ -347,12 +349,11 @@ fn sweep(runs: &[Run], spec: &Spec, bar: &ProgressBar) -> Result<(Vec<RunLevel>,
     Ok((results, methods))
 }
 
-/// Sweeps the runs in `dirs`, each counted for the method named beside it; for `reproduce`.
-pub fn sweep_runs(dirs: &[(PathBuf, String)], spec: &Spec, show: bool) -> Result<Vec<MethodLevel>> {
+/// Sweeps the runs in `dirs`, each counted for the method named beside it, with the
+/// evaluations on `progress`; for `reproduce`.
+pub fn sweep_runs(dirs: &[(PathBuf, String)], spec: &Spec, progress: &dyn Progress) -> Result<Vec<MethodLevel>> {
     let runs: Vec<Run> = dirs.iter().map(|(d, m)| load_run(d, Some(m))).collect::<Result<_>>()?;
-    let bar = if show { ProgressBar::new(0) } else { ProgressBar::hidden() };
-    let (_, methods) = sweep(&runs, spec, &bar)?;
-    bar.finish_and_clear();
+    let (_, methods) = sweep(&runs, spec, progress)?;
     Ok(methods)
 }
 
@@ -415,25 +416,20 @@ pub fn table_blocks(methods: &[serde_json::Value]) -> Vec<Block> {
     }]
 }
 
-/// Runs the command.
-pub fn run(args: &RobustnessArgs) -> Result<()> {
-    let spec = match &args.spec {
+/// Evaluates the runs of `opts` over its spec, with the evaluations on `progress`, and writes
+/// `robustness.{json,md,html}` and the two SVG curves.
+pub fn run(opts: &RobustnessOptions, progress: &dyn Progress) -> Result<RobustnessSummary> {
+    let spec = match &opts.spec {
         None => Spec::embedded()?,
         Some(p) => {
             let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
             Spec::parse(&text, &p.display().to_string(), p.parent().unwrap_or(Path::new(".")))?
         }
     };
-    let runs: Vec<Run> = args.runs.iter().map(|d| load_run(d, None)).collect::<Result<_>>()?;
-    let bar = if args.no_progress { ProgressBar::hidden() } else { ProgressBar::new(0) };
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} evaluations (eta {eta})")
-            .expect("valid template"),
-    );
-    let (per_run, methods) = sweep(&runs, &spec, &bar)?;
-    bar.finish_and_clear();
+    let runs: Vec<Run> = opts.runs.iter().map(|d| load_run(d, None)).collect::<Result<_>>()?;
+    let (per_run, methods) = sweep(&runs, &spec, progress)?;
 
-    ensure_dir(&args.out)?;
+    ensure_dir(&opts.out)?;
     let per_run: Vec<serde_json::Value> = per_run
         .into_iter()
         .map(|r| {
@@ -444,10 +440,10 @@ pub fn run(args: &RobustnessArgs) -> Result<()> {
     let methods_json: Vec<serde_json::Value> =
         methods.iter().map(|m| serde_json::to_value(m).expect("plain data")).collect();
     write_json(
-        &args.out.join("robustness.json"),
+        &opts.out.join("robustness.json"),
         &serde_json::json!({ "spec": spec, "methods": methods_json, "runs": per_run }),
     )?;
-    write_curves(&args.out.join("robustness_violation.svg"), &args.out.join("robustness_reward.svg"), &spec, &methods)?;
+    write_curves(&opts.out.join("robustness_violation.svg"), &opts.out.join("robustness_reward.svg"), &spec, &methods)?;
     let mut doc = Document::new("Robustness of the trained policies");
     doc.push(Block::Para(format!(
         "{} runs, {} mean-action rollouts per level; a rollout violates when any constraint's average cost exceeds its limit.",
@@ -465,13 +461,6 @@ pub fn run(args: &RobustnessArgs) -> Result<()> {
         file: "robustness_reward.svg".into(),
         caption: "Mean episode reward per axis and level.".into(),
     });
-    doc.write(&args.out, "robustness")?;
-    for m in &methods {
-        println!(
-            "{:<24} {:>8} {:<14} violation {:.2}  reward {:>7.1}  cost {:.3}  CVaR0.9 {:.3}",
-            m.axis, m.level, m.method, m.violation_rate, m.mean_reward, m.mean_cost, m.cvar90_cost
-        );
-    }
-    println!("wrote {}/robustness.{{json,md,html}} and two SVG figures", args.out.display());
-    Ok(())
+    doc.write(&opts.out, "robustness")?;
+    Ok(RobustnessSummary { methods, out: opts.out.clone() })
 }

@@ -386,8 +386,7 @@ fn stage_robustness(p: &Profile, l: &Layout, progress: &dyn Progress) -> Result<
                 dirs.extend(p.train.seeds.iter().map(|&s| (l.run(preset, s), preset.name().to_string())));
             }
             dirs.extend(p.train.seeds.iter().map(|&s| (l.randomized_run(s), robust::RANDOMIZED.to_string())));
-            let _ = progress; // TODO(robustness→cli): hand `progress` to sweep_runs once it takes one
-            let methods = robustness::sweep_runs(&dirs, &spec, false)?;
+            let methods = robustness::sweep_runs(&dirs, &spec, progress)?;
             ensure_dir(l.robustness().parent().expect("robustness/ has a parent"))?;
             write_json(&l.robustness(), &methods)?;
             methods
