@@ -99,20 +99,20 @@ fn main() -> ExitCode {
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     let result: anyhow::Result<()> = match &cli.command {
-        Command::Sim(a) => cmd::sim::run(a).map_err(Into::into),
+        Command::Sim(a) => cmd::sim::run(a),
         Command::BfSearch(a) => cmd::bf_search::run(a).map_err(Into::into),
         Command::Imitate(a) => cmd::imitate::run(a).map_err(Into::into),
         Command::Train(a) => cmd::train::run(a).map_err(Into::into),
         Command::Eval(a) => cmd::eval::run(a).map_err(Into::into),
         Command::RecordGait(a) => cmd::record_gait::run(a).map_err(Into::into),
-        Command::Swim(a) => cmd::swim::run(a).map_err(Into::into),
+        Command::Swim(a) => cmd::swim::run(a),
         Command::Reproduce(a) => cmd::reproduce::run(a).map_err(Into::into),
-        Command::Animate(a) => cmd::animate::run(a).map_err(Into::into),
+        Command::Animate(a) => cmd::animate::run(a),
         Command::Calibrate(a) => cmd::calibrate::run(a),
         Command::Robustness(a) => cmd::robustness::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::PidPlant(a) => cmd::pid_plant::run(a).map_err(Into::into),
-        Command::Rig(a) => cmd::rig::run(a).map_err(Into::into),
+        Command::Rig(a) => cmd::rig::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,57 +7,43 @@
 
 use crate::cmd::record_gait::record_run;
 use crate::cmd::swim::{load_quad_params, resolve_primitive};
-use crate::inputs::load_params;
 use crate::error::{bail, Context, Result};
-use clap::Args;
+use crate::inputs::load_params;
 use safeswim_core::io::write_atomic;
 use safeswim_core::primitive::{limb_setpoints, Coordination, GaitPrimitive};
 use safeswim_sim::render::{animated_svg, fitted_height, limb_scene, quad_scene, Projection, QuadFrame, Sheet};
 use safeswim_sim::{Quadruped, QuadrupedParams, TowingTank, TowingTankParams};
 use std::path::{Path, PathBuf};
 
-/// Options of `safeswim animate`.
-#[derive(Debug, Args)]
-pub struct AnimateArgs {
-    /// A trained run: its steady cycle under the mean action (like `record-gait RUN_DIR`).
-    #[arg(long, value_name = "RUN_DIR", conflicts_with = "gait")]
+/// What `safeswim animate` plays and how it draws it.
+#[derive(Debug, Clone)]
+pub struct AnimateOptions {
+    /// A trained run whose steady cycle is played (takes precedence over `gait`).
     pub run: Option<PathBuf>,
-    /// A gait primitive file, or a sinusoid (`A_H,A_K,f,phi[,offset_hip,offset_knee]` or its
-    /// JSON file).
-    #[arg(long)]
+    /// A gait primitive file or a sinusoid (see [`resolve_primitive`]).
     pub gait: Option<String>,
-    /// Swim it on the quadruped (diagonal pairs half a cycle apart) instead of the towing tank.
-    #[arg(long)]
+    /// Play it on the quadruped instead of the towing tank.
     pub quadruped: bool,
-    /// Gait cycles to play.
-    #[arg(long, default_value_t = 2.0)]
+    /// Gait cycles to play, in (0, 20].
     pub cycles: f64,
-    /// Frames per second of the animation (at most the control rate).
-    #[arg(long, default_value_t = 10.0)]
+    /// Frames per second, at most the control rate.
     pub fps: f64,
     /// Width of each picture (px).
-    #[arg(long, default_value_t = 480)]
     pub width: u32,
-    /// Height of the picture (px; the quadruped's two views, stacked, take the heights that fit
-    /// the tank at this width).
-    #[arg(long, default_value_t = 320)]
+    /// Height of the tank picture (px).
     pub height: u32,
-    /// Seed of the sensor noise (towing tank) or the start disturbance (quadruped).
-    #[arg(long, default_value_t = 0)]
+    /// Seed of the sensor noise (tank) or the start disturbance (quadruped).
     pub seed: u64,
-    /// Simulator parameters (a run's own are used with `--run`).
-    #[arg(long)]
+    /// Simulator parameter file, unused with `run`; the embedded default when `None`.
     pub params: Option<PathBuf>,
-    /// Quadruped body and tank parameters.
-    #[arg(long)]
+    /// Quadruped parameter file; the embedded default when `None`.
     pub quad_params: Option<PathBuf>,
-    /// Output file (.svg).
-    #[arg(long, default_value = "animation.svg")]
+    /// The `.svg` file to write.
     pub out: PathBuf,
 }
 
 /// Checks the options that do not need a simulation.
-fn check(a: &AnimateArgs) -> Result<()> {
+fn check(a: &AnimateOptions) -> Result<()> {
     if a.run.is_none() && a.gait.is_none() {
         bail!("give a run directory (--run) or a gait (--gait)");
     }
@@ -79,7 +65,7 @@ fn check(a: &AnimateArgs) -> Result<()> {
 }
 
 /// The gait and the parameters it is played with.
-fn gait_and_params(a: &AnimateArgs) -> Result<(GaitPrimitive, TowingTankParams)> {
+fn gait_and_params(a: &AnimateOptions) -> Result<(GaitPrimitive, TowingTankParams)> {
     match (&a.run, &a.gait) {
         (Some(dir), _) => {
             let params = crate::run_dir::RunDir::at(dir).read_params()?;
@@ -172,7 +158,7 @@ pub fn quad_frames(
 }
 
 /// Writes the animation `a` describes; returns the frame count.
-pub fn animate(a: &AnimateArgs) -> Result<usize> {
+pub fn animate(a: &AnimateOptions) -> Result<usize> {
     check(a)?;
     let (g, params) = gait_and_params(a)?;
     let size = (a.width, a.height);
@@ -191,11 +177,4 @@ fn write_svg(path: &Path, svg: &str) -> Result<()> {
         crate::output::ensure_dir(dir)?;
     }
     write_atomic(path, svg.as_bytes()).with_context(|| format!("writing {}", path.display()))
-}
-
-/// Runs the command.
-pub fn run(a: &AnimateArgs) -> Result<()> {
-    let n = animate(a)?;
-    println!("{}: {n} frames, looping", a.out.display());
-    Ok(())
 }

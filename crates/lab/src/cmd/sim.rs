@@ -1,36 +1,42 @@
 //! `safeswim sim`: run one sinusoidal gait on the towing tank and write its time series.
 
+use crate::error::{bail, Context, Result};
 use crate::inputs::{load_params, resolve_gait};
 use crate::output::{ensure_dir, num, write_csv, write_json};
 use crate::plot::{write_panels, Panel, Series, PALETTE};
-use crate::error::{bail, Context, Result};
-use clap::Args;
+use safeswim_core::gait::SinusoidalGait;
 use safeswim_core::WRENCH_CHANNELS;
-use safeswim_sim::{run_gait, GaitRecord};
+use safeswim_sim::servo::ServoModel;
+use safeswim_sim::{run_gait, EffortSummary, GaitMetrics, GaitRecord};
 use std::path::PathBuf;
 
-/// Options of `safeswim sim`.
-#[derive(Debug, Args)]
-pub struct SimArgs {
-    /// The gait: a file (JSON/TOML, e.g. the `bf_gait.json` of a search) or an inline list
-    /// `amp_hip=…,amp_knee=…,freq_hz=…,phase=…,offset_hip=…,offset_knee=…` (radians, Hz;
-    /// `pi` expressions such as `pi/3` are accepted).
-    #[arg(
-        long,
-        default_value = "amp_hip=pi/4,amp_knee=pi/6,freq_hz=0.45,phase=pi/2,offset_hip=3pi/4,offset_knee=3pi/4"
-    )]
+/// What `safeswim sim` runs and where it writes.
+#[derive(Debug, Clone)]
+pub struct SimOptions {
+    /// The gait: a gait file or an inline `amp_hip=…,…` list (see [`resolve_gait`]).
     pub gait: String,
     /// Simulated duration (s).
-    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
     pub seconds: f64,
     /// Seed of the sensor noise and drift.
-    #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Simulator parameter file (TOML); the embedded default when omitted.
-    #[arg(long)]
+    /// Simulator parameter file; the embedded default when `None`.
     pub params: Option<PathBuf>,
     /// Output directory (created if missing).
-    #[arg(long, default_value = "runs/sim")]
+    pub out: PathBuf,
+}
+
+/// What one `sim` run measured; its files are in `out`.
+#[derive(Debug, Clone)]
+pub struct SimSummary {
+    /// The gait that ran.
+    pub gait: SinusoidalGait,
+    /// Thrust, lift and cost of the run.
+    pub metrics: GaitMetrics,
+    /// Which servo model the simulator used.
+    pub servo_model: ServoModel,
+    /// Servo torque and power over the run.
+    pub effort: EffortSummary,
+    /// The directory the files went to.
     pub out: PathBuf,
 }
 
@@ -119,13 +125,14 @@ fn figure(rec: &GaitRecord) -> Vec<Panel> {
     ]
 }
 
-/// Runs the command.
-pub fn run(args: &SimArgs) -> Result<()> {
-    if !(args.seconds.is_finite() && args.seconds > 0.0) {
-        bail!("--seconds must be a positive number, got {}", args.seconds);
+/// Runs the gait of `o` on the towing tank and writes `timeseries.csv`, `timeseries.svg` and
+/// `metrics.json` into `o.out`.
+pub fn run(o: &SimOptions) -> Result<SimSummary> {
+    if !(o.seconds.is_finite() && o.seconds > 0.0) {
+        bail!("--seconds must be a positive number, got {}", o.seconds);
     }
-    let params = load_params(args.params.as_deref())?;
-    let gait = resolve_gait(&args.gait)?;
+    let params = load_params(o.params.as_deref())?;
+    let gait = resolve_gait(&o.gait)?;
     let rate = params.timing.control_rate_hz as f64;
     if gait.freq_hz >= 0.5 * rate {
         bail!(
@@ -136,41 +143,20 @@ pub fn run(args: &SimArgs) -> Result<()> {
             rate
         );
     }
-    let steps = (args.seconds * rate).round().max(1.0) as usize;
-    ensure_dir(&args.out)?;
+    let steps = (o.seconds * rate).round().max(1.0) as usize;
+    ensure_dir(&o.out)?;
     tracing::info!(?gait, steps, "simulating gait");
-    let rec = run_gait(&params, &gait, steps, args.seed).context("simulation failed")?;
+    let rec = run_gait(&params, &gait, steps, o.seed).context("simulation failed")?;
     let metrics = rec.metrics(rate, gait.freq_hz);
     let effort = rec.effort();
-    write_csv(&args.out.join("timeseries.csv"), &header(), rows(&rec))?;
-    write_panels(&args.out.join("timeseries.svg"), "time (s)", &figure(&rec))?;
+    write_csv(&o.out.join("timeseries.csv"), &header(), rows(&rec))?;
+    write_panels(&o.out.join("timeseries.svg"), "time (s)", &figure(&rec))?;
     write_json(
-        &args.out.join("metrics.json"),
+        &o.out.join("metrics.json"),
         &serde_json::json!({
-            "gait": gait, "seed": args.seed, "seconds": args.seconds, "metrics": metrics,
+            "gait": gait, "seed": o.seed, "seconds": o.seconds, "metrics": metrics,
             "servo_model": params.servo.model, "effort": effort,
         }),
     )?;
-    println!("gait: {}", serde_json::to_string(&gait)?);
-    println!("mean thrust         {:+.4} N", metrics.mean_thrust);
-    println!("mean lift           {:+.4} N", metrics.mean_lift);
-    println!("lift variance       {:.5} N²", metrics.lift_variance);
-    println!(
-        "average cost        {:.4} N  (|Fz_t + Fz(t-P/2)|, P = {:.2} steps, f* = {:.3} Hz)",
-        metrics.average_cost, metrics.period, metrics.frequency_hz
-    );
-    println!("episode reward      {:.3}", metrics.episode_reward);
-    let model = match params.servo.model {
-        safeswim_sim::servo::ServoModel::Motor => "motor",
-        safeswim_sim::servo::ServoModel::Kinematic => "kinematic (torque its motion needs)",
-    };
-    println!("servos ({model}):      peak torque   RMS torque   mean power");
-    for (name, peak, rms, power) in [
-        ("hip", effort.peak_torque.hip, effort.rms_torque.hip, effort.mean_power.hip),
-        ("knee", effort.peak_torque.knee, effort.rms_torque.knee, effort.mean_power.knee),
-    ] {
-        println!("  {name:<4}               {peak:>7.3} N·m   {rms:>6.3} N·m   {power:>6.2} W");
-    }
-    println!("wrote {}/{{timeseries.csv, timeseries.svg, metrics.json}}", args.out.display());
-    Ok(())
+    Ok(SimSummary { gait, metrics, servo_model: params.servo.model, effort, out: o.out.clone() })
 }

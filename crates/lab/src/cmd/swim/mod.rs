@@ -16,11 +16,10 @@
 pub mod rig;
 
 use crate::cmd::record_gait::record_sinusoid;
+use crate::error::{bail, Context, Result};
 use crate::inputs::{load_params, resolve_gait};
 use crate::output::{ensure_dir, num, write_csv, write_json};
 use crate::plot::{write_panels, Panel, Series, PALETTE};
-use crate::error::{bail, Context, Result};
-use clap::Args;
 use safeswim_core::primitive::{limb_setpoints, Coordination, GaitPrimitive, FORMAT as PRIMITIVE_FORMAT};
 use safeswim_core::JointPair;
 use safeswim_learn::eval::mean_std;
@@ -28,40 +27,24 @@ use safeswim_sim::{Quadruped, QuadrupedParams, TowingTankParams};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// Options of `safeswim swim`.
-#[derive(Debug, Args)]
-pub struct SwimArgs {
-    /// The gait: a gait primitive (`record-gait`), or a sinusoid (a gait file such as
-    /// `bf_gait.json`, or an inline `amp_hip=…,…` list), which is sampled over one period.
-    #[arg(long)]
+/// What `safeswim swim` plays, how often, and where it writes.
+#[derive(Debug, Clone)]
+pub struct SwimOptions {
+    /// The gait: a gait primitive file, or a sinusoid (see [`resolve_primitive`]).
     pub gait: String,
-    /// Free-swimming trials, each from a differently seeded start disturbance.
-    #[arg(long, default_value_t = 3)]
+    /// Number of trials.
     pub trials: usize,
     /// Duration of each trial (s).
-    #[arg(long, default_value_t = 6.0, allow_negative_numbers = true)]
     pub seconds: f64,
-    /// Seed of trial 0; trial i uses seed + i (simulator only).
-    #[arg(long, default_value_t = 0)]
+    /// Seed of trial 0; trial i uses `seed + i` (simulator only).
     pub seed: u64,
-    /// Swim on the real quadruped this rig file describes (`crates/rig/examples/quadruped.toml`)
-    /// instead of the simulator: per trial the servos ramp to the primitive's start pose, hold,
-    /// wait for the release, play the primitive and stop as the file says, every goal through
-    /// the safety supervisor. The distance comes from the tracker feed or the operator.
-    #[arg(long)]
-    pub rig: Option<PathBuf>,
-    /// Timing of the diagonal pairs: half-cycle (the paper's) or in-phase.
-    #[arg(long, default_value = "half-cycle")]
+    /// Timing of the diagonal pairs.
     pub coordination: Coordination,
-    /// Limb parameters (TOML, as for the towing tank); the embedded default when omitted.
-    #[arg(long)]
+    /// Limb (towing-tank) parameter file; the embedded default when `None`.
     pub params: Option<PathBuf>,
-    /// Quadruped body and tank parameters (TOML); the embedded default when omitted
-    /// (simulator only).
-    #[arg(long)]
+    /// Quadruped body and tank parameter file; the embedded default when `None` (simulator only).
     pub quad_params: Option<PathBuf>,
     /// Output directory (created if missing).
-    #[arg(long, default_value = "runs/swim")]
     pub out: PathBuf,
 }
 
@@ -407,61 +390,13 @@ pub fn load_quad_params(path: Option<&Path>) -> Result<QuadrupedParams> {
     }
 }
 
-/// One line per trial and the summary, as both the simulator and the rig print them.
-pub fn print_summary(report: &SwimReport, out: &Path) {
-    let opt = |v: Option<f64>, digits: usize, unit: &str| match v {
-        Some(x) => format!("{x:.digits$} {unit}"),
-        None => "—".into(),
-    };
-    for (i, t) in report.trials.iter().enumerate() {
-        let mut line = format!("trial {i}: distance {}", opt(t.distance_m, 3, "m"));
-        if t.mean_fx.is_some() {
-            line += &format!(
-                ", mean Fx {}, mean Fz {}, Fz var {}",
-                opt(t.mean_fx, 3, "N"),
-                opt(t.mean_fz, 3, "N"),
-                opt(t.fz_variance, 4, "N²")
-            );
-        }
-        if let Some([lo, hi]) = t.pitch_range_deg {
-            line += &format!(", pitch {lo:.1}..{hi:.1}°");
-        }
-        if let Some(h) = t.heave_excursion_m {
-            line += &format!(", heave {h:.3} m");
-        }
-        if let Some(y) = t.lateral_m {
-            line += &format!(", drift {y:+.3} m");
-        }
-        if t.wall_contact == Some(true) {
-            line += " (touched a wall)";
-        }
-        if let Some(why) = &t.stopped {
-            line += &format!(" — stopped safely: {why}");
-        }
-        println!("{line}");
-    }
-    let d = match report.distance {
-        Some([m, s]) => format!("distance {m:.3} ± {s:.3} m"),
-        None => "distance not measured".into(),
-    };
-    println!(
-        "{} ({:.2} s cycle, {:?}, {}): {d} in {} s",
-        report.gait_source, report.period_s, report.coordination, report.source, report.seconds
-    );
-    println!("wrote {}/{{swim.json, trajectory.csv, joints.csv, trajectory.svg}}", out.display());
-}
-
-/// Runs the command.
-pub fn run(args: &SwimArgs) -> Result<()> {
-    if let Some(rig) = &args.rig {
-        return rig::run(args, rig);
-    }
-    let limb = load_params(args.params.as_deref())?;
-    let body = load_quad_params(args.quad_params.as_deref())?;
-    let primitive = resolve_primitive(&args.gait, &limb)?;
-    let (report, traj) =
-        swim_trials(&primitive, args.coordination, args.trials, args.seconds, args.seed, &limb, &body)?;
-    write_outputs(&args.out, &report, &traj)?;
-    print_summary(&report, &args.out);
-    Ok(())
+/// Runs the trials of `o` on the simulator and writes their files into `o.out` (see
+/// [`write_outputs`]); [`rig::RigSwim`] runs them on hardware.
+pub fn run(o: &SwimOptions) -> Result<SwimReport> {
+    let limb = load_params(o.params.as_deref())?;
+    let body = load_quad_params(o.quad_params.as_deref())?;
+    let primitive = resolve_primitive(&o.gait, &limb)?;
+    let (report, traj) = swim_trials(&primitive, o.coordination, o.trials, o.seconds, o.seed, &limb, &body)?;
+    write_outputs(&o.out, &report, &traj)?;
+    Ok(report)
 }

@@ -4,15 +4,15 @@
 //! pinged, and each trial runs [`QuadRig::run_trial`]. A trial that ends in a safe stop ends the
 //! session: what was recorded up to then is written, and the command fails naming the cause.
 
-use super::{
-    print_summary, resolve_primitive, write_outputs, JointRow, Row, SwimArgs, SwimReport, Trajectories, TrialResult,
-};
+use super::{resolve_primitive, write_outputs, JointRow, Row, SwimOptions, SwimReport, Trajectories, TrialResult};
+use crate::error::{bail, Context, Result};
 use crate::inputs::load_params;
 use crate::output::write_json;
-use crate::error::{bail, Context, Result};
+use safeswim_core::primitive::GaitPrimitive;
+use safeswim_rig::devices::ServoInfo;
 use safeswim_rig::quad::{check_primitive, QuadRig, QuadRigConfig, TrialRecord};
 use serde::Serialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// What `rig.json` holds: the rig file and each trial's counters.
 #[derive(Debug, Serialize)]
@@ -51,102 +51,132 @@ fn result(r: &TrialRecord) -> TrialResult {
     }
 }
 
-/// Runs the trials of `args` on the rig file `path`.
-pub fn run(args: &SwimArgs, path: &Path) -> Result<()> {
-    let cfg = QuadRigConfig::load(path)?;
-    let limb = load_params(args.params.as_deref())?;
-    let primitive = resolve_primitive(&args.gait, &limb)?;
-    check_primitive(&primitive, cfg.control.rate_hz).with_context(|| format!("gait {}", args.gait))?;
-    let outside = (primitive.setpoints.iter())
-        .filter(|&&[h, k]| (0..4).any(|i| !cfg.limb_limits(i).contains(safeswim_core::JointPair::new(h, k))))
-        .count();
-    if outside > 0 {
-        tracing::warn!(
-            outside,
-            of = primitive.len(),
-            "set-points of the primitive lie outside a limb's joint limits; the supervisor clamps them there"
-        );
-    }
-    if args.trials == 0 {
-        bail!("--trials must be at least 1");
-    }
-    if !(args.seconds.is_finite() && args.seconds > 0.0) {
-        bail!("--seconds must be a positive number, got {}", args.seconds);
-    }
-    safeswim_rig::signal::install().context("installing the Ctrl-C handler")?;
-    let mut rig = QuadRig::open(cfg).with_context(|| format!("opening the quadruped of {}", path.display()))?;
-    rig.watch_sigint(true);
-    let servos = rig.ping().context("pinging the eight servos")?;
-    println!(
-        "servos: {}",
-        servos.iter().map(|s| format!("{} (model {})", s.id, s.model)).collect::<Vec<_>>().join(", ")
-    );
-    let mut records = Vec::with_capacity(args.trials);
-    for i in 0..args.trials {
-        tracing::info!(trial = i, seconds = args.seconds, "trial");
-        let rec = rig.run_trial(&primitive, args.coordination, args.seconds, i)?;
-        let stopped = rec.stopped.is_some();
-        records.push(rec);
-        if stopped {
-            break;
+/// A quadruped rig opened for one `swim --rig` session, its servos pinged, no trial run yet.
+pub struct RigSwim {
+    rig: QuadRig,
+    primitive: GaitPrimitive,
+    options: SwimOptions,
+    path: PathBuf,
+    servos: Vec<ServoInfo>,
+}
+
+/// What a `swim --rig` session did; its files are in `out`.
+#[derive(Debug, Clone)]
+pub struct RigSwimReport {
+    /// The trials, in the simulator's report format.
+    pub report: SwimReport,
+    /// What the rig recorded per trial (its timing and counters included).
+    pub records: Vec<TrialRecord>,
+    /// The directory the files went to.
+    pub out: PathBuf,
+}
+
+impl RigSwim {
+    /// Checks the gait and the trial settings of `o` against the rig file `path` before any
+    /// port opens, then opens the robot and pings its servos.
+    pub fn open(o: &SwimOptions, path: &Path) -> Result<Self> {
+        let cfg = QuadRigConfig::load(path)?;
+        let limb = load_params(o.params.as_deref())?;
+        let primitive = resolve_primitive(&o.gait, &limb)?;
+        check_primitive(&primitive, cfg.control.rate_hz).with_context(|| format!("gait {}", o.gait))?;
+        let outside = (primitive.setpoints.iter())
+            .filter(|&&[h, k]| (0..4).any(|i| !cfg.limb_limits(i).contains(safeswim_core::JointPair::new(h, k))))
+            .count();
+        if outside > 0 {
+            tracing::warn!(
+                outside,
+                of = primitive.len(),
+                "set-points of the primitive lie outside a limb's joint limits; the supervisor clamps them there"
+            );
         }
+        if o.trials == 0 {
+            bail!("--trials must be at least 1");
+        }
+        if !(o.seconds.is_finite() && o.seconds > 0.0) {
+            bail!("--seconds must be a positive number, got {}", o.seconds);
+        }
+        safeswim_rig::signal::install().context("installing the Ctrl-C handler")?;
+        let mut rig = QuadRig::open(cfg).with_context(|| format!("opening the quadruped of {}", path.display()))?;
+        rig.watch_sigint(true);
+        let servos = rig.ping().context("pinging the eight servos")?;
+        Ok(RigSwim { rig, primitive, options: o.clone(), path: path.to_path_buf(), servos })
     }
-    drop(rig);
-    let mut traj = Trajectories::default();
-    for r in &records {
-        traj.body.push(r.poses.iter().map(|p| Row::planar(p.t_s, p.x, p.y, p.yaw)).collect());
-        traj.joints.push(
-            r.rows
+
+    /// The servos that answered the ping.
+    pub fn servos(&self) -> &[ServoInfo] {
+        &self.servos
+    }
+
+    /// Runs the trials until the first safe stop, closes the rig, and writes the simulator's
+    /// files and `rig.json` into the output directory.
+    pub fn run(self) -> Result<RigSwimReport> {
+        let RigSwim { mut rig, primitive, options: o, path, .. } = self;
+        let mut records = Vec::with_capacity(o.trials);
+        for i in 0..o.trials {
+            tracing::info!(trial = i, seconds = o.seconds, "trial");
+            let rec = rig.run_trial(&primitive, o.coordination, o.seconds, i)?;
+            let stopped = rec.stopped.is_some();
+            records.push(rec);
+            if stopped {
+                break;
+            }
+        }
+        drop(rig);
+        let mut traj = Trajectories::default();
+        for r in &records {
+            traj.body.push(r.poses.iter().map(|p| Row::planar(p.t_s, p.x, p.y, p.yaw)).collect());
+            traj.joints.push(
+                r.rows
+                    .iter()
+                    .map(|row| JointRow {
+                        t: row.t_s,
+                        commands: row.commands,
+                        measured: row.measured.map(|l| l.joints.angle),
+                        current: row.measured.map(|l| l.current),
+                    })
+                    .collect(),
+            );
+        }
+        let report = SwimReport::new(
+            format!("rig {}", path.display()),
+            &primitive,
+            o.coordination,
+            o.seconds,
+            records.iter().map(result).collect(),
+        );
+        write_outputs(&o.out, &report, &traj)?;
+        let session = RigSession {
+            rig_file: path.display().to_string(),
+            trials: records
                 .iter()
-                .map(|row| JointRow {
-                    t: row.t_s,
-                    commands: row.commands,
-                    measured: row.measured.map(|l| l.joints.angle),
-                    current: row.measured.map(|l| l.current),
+                .map(|r| RigTrial {
+                    trial: r.trial,
+                    stopped: &r.stopped,
+                    distance_source: r.distance_source,
+                    timing: &r.timing,
+                    bus: &r.bus,
+                    supervisor: &r.supervisor,
+                    tracker: &r.tracker,
+                    bus_failures_recovered: r.bus_failures_recovered,
                 })
                 .collect(),
-        );
+        };
+        write_json(&o.out.join("rig.json"), &session)?;
+        Ok(RigSwimReport { report, records, out: o.out })
     }
-    let report = SwimReport::new(
-        format!("rig {}", path.display()),
-        &primitive,
-        args.coordination,
-        args.seconds,
-        records.iter().map(result).collect(),
-    );
-    write_outputs(&args.out, &report, &traj)?;
-    let session = RigSession {
-        rig_file: path.display().to_string(),
-        trials: records
-            .iter()
-            .map(|r| RigTrial {
-                trial: r.trial,
-                stopped: &r.stopped,
-                distance_source: r.distance_source,
-                timing: &r.timing,
-                bus: &r.bus,
-                supervisor: &r.supervisor,
-                tracker: &r.tracker,
-                bus_failures_recovered: r.bus_failures_recovered,
-            })
-            .collect(),
-    };
-    write_json(&args.out.join("rig.json"), &session)?;
-    print_summary(&report, &args.out);
-    for r in &records {
-        let t = &r.timing;
-        println!(
-            "trial {}: {} periods of {:.0} ms, deadline misses {}, jitter p99 {:.2} ms; bus retries {}; supervisor limited {} of {} goals",
-            r.trial, t.periods, t.period_ms, t.deadline_misses, t.jitter_p99_ms, r.bus.retries, r.supervisor.limited, r.supervisor.commands
-        );
+}
+
+impl RigSwimReport {
+    /// The safe stop that ended the session early, as the error the command fails with.
+    pub fn stopped(&self) -> Result<()> {
+        if let Some(r) = self.records.iter().find(|r| r.stopped.is_some()) {
+            bail!(
+                "trial {} ended in a safe stop: {} (what was recorded is in {})",
+                r.trial,
+                r.stopped.as_deref().unwrap_or_default(),
+                self.out.display()
+            );
+        }
+        Ok(())
     }
-    if let Some(r) = records.iter().find(|r| r.stopped.is_some()) {
-        bail!(
-            "trial {} ended in a safe stop: {} (what was recorded is in {})",
-            r.trial,
-            r.stopped.as_deref().unwrap_or_default(),
-            args.out.display()
-        );
-    }
-    Ok(())
 }
