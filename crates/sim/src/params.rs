@@ -13,6 +13,7 @@ use crate::servo::{Drive, Motor, MotorParams, ServoModel, ServoParams, ServoProf
 use safeswim_core::chain::FilterConfig;
 use safeswim_core::{JointLimits, JointPair};
 use serde::{Deserialize, Serialize};
+use serde::de::DeserializeOwned;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -59,7 +60,8 @@ pub enum ParamsError {
     },
 }
 
-fn invalid(key: &str, reason: impl Into<String>) -> ParamsError {
+/// A [`ParamsError::Invalid`] for the dotted `key`.
+pub(crate) fn invalid(key: &str, reason: impl Into<String>) -> ParamsError {
     ParamsError::Invalid { key: key.to_string(), reason: reason.into() }
 }
 
@@ -317,15 +319,29 @@ fn number_at(doc: &toml::Value, key: &str) -> Option<f64> {
     at.as_float().or_else(|| at.as_integer().map(|i| i as f64))
 }
 
-/// Parses a parameter file's TOML; `origin` names the source in errors. Validation is the
-/// caller's, as each parameter set has its own rules.
-pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, origin: &str) -> Result<T, ParamsError> {
-    toml::from_str(text).map_err(|e| ParamsError::Parse { origin: origin.to_string(), message: e.to_string() })
+/// Parses a parameter set from TOML text and checks it with `validate` (each set has its own
+/// rules); `origin` names the source in errors. Shared by every parameter file's
+/// `from_toml_str`.
+pub(crate) fn parse_toml<T: DeserializeOwned>(
+    text: &str,
+    origin: &str,
+    validate: impl FnOnce(&T) -> Result<(), ParamsError>,
+) -> Result<T, ParamsError> {
+    let p: T =
+        toml::from_str(text).map_err(|e| ParamsError::Parse { origin: origin.to_string(), message: e.to_string() })?;
+    validate(&p)?;
+    Ok(p)
 }
 
-/// Reads a parameter file, naming it in the error.
-pub(crate) fn read_params_file(path: &Path) -> Result<String, ParamsError> {
-    std::fs::read_to_string(path).map_err(|source| ParamsError::Read { path: path.display().to_string(), source })
+/// Reads, parses and validates a parameter file, naming it in errors: the one loader behind
+/// every parameter file's `load`.
+pub(crate) fn load_toml<T: DeserializeOwned>(
+    path: &Path,
+    validate: impl FnOnce(&T) -> Result<(), ParamsError>,
+) -> Result<T, ParamsError> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| ParamsError::Read { path: origin.clone(), source })?;
+    parse_toml(&text, &origin, validate)
 }
 
 impl Default for TowingTankParams {
@@ -338,14 +354,12 @@ impl Default for TowingTankParams {
 impl TowingTankParams {
     /// Parses and validates parameters from TOML text; `origin` names the source in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ParamsError> {
-        let p: TowingTankParams = parse_toml(text, origin)?;
-        p.validate()?;
-        Ok(p)
+        parse_toml(text, origin, Self::validate)
     }
 
     /// Reads, parses and validates a parameter file.
     pub fn load(path: &Path) -> Result<Self, ParamsError> {
-        Self::from_toml_str(&read_params_file(path)?, &path.display().to_string())
+        load_toml(path, Self::validate)
     }
 
     /// The parameters as TOML (for run directories).

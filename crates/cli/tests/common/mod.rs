@@ -1,6 +1,10 @@
 //! Helpers shared by the binary's integration tests (each test file uses some of them).
 #![allow(dead_code)]
 
+/// The lab's independent event-file decoder, to compare two runs' TensorBoard logs.
+#[path = "../../../lab/tests/common/events.rs"]
+pub mod events;
+
 use std::process::{Command, Output};
 
 /// Runs the `safeswim` binary built for these tests.

@@ -9,7 +9,7 @@
 //! unknown keys are refused.
 
 use super::current::TankCurrentParams;
-use crate::params::{parse_toml, read_params_file, ParamsError};
+use crate::params::{invalid, load_toml, parse_toml, ParamsError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -18,10 +18,6 @@ pub const DEFAULT_QUADRUPED_TOML: &str = include_str!("../../params/quadruped.to
 
 /// The quadruped parameter-file version this build understands.
 pub const QUADRUPED_PARAMS_VERSION: u32 = 2;
-
-fn invalid(key: &str, reason: impl Into<String>) -> ParamsError {
-    ParamsError::Invalid { key: key.to_string(), reason: reason.into() }
-}
 
 /// One value per body degree of freedom, in Fossen's order (u, v, w, p, q, r).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -253,14 +249,12 @@ impl Default for QuadrupedParams {
 impl QuadrupedParams {
     /// Parses and validates parameters from TOML text; `origin` names the source in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ParamsError> {
-        let p: QuadrupedParams = parse_toml(text, origin)?;
-        p.validate()?;
-        Ok(p)
+        parse_toml(text, origin, Self::validate)
     }
 
     /// Reads, parses and validates a parameter file.
     pub fn load(path: &Path) -> Result<Self, ParamsError> {
-        Self::from_toml_str(&read_params_file(path)?, &path.display().to_string())
+        load_toml(path, Self::validate)
     }
 
     /// The parameters as TOML (for run directories).
@@ -400,6 +394,36 @@ mod tests {
         let v1 = DEFAULT_QUADRUPED_TOML.replace("version = 2", "version = 1");
         assert!(matches!(QuadrupedParams::from_toml_str(&v1, "v1"), Err(ParamsError::Version { found: 1, .. })));
         assert_eq!(p.trial_steps(20.0), 120);
+    }
+
+    /// Both parameter files go through the one loader: a good file loads, and a missing,
+    /// malformed or invalid one is refused with the same errors, naming the file.
+    #[test]
+    fn both_loaders_read_files_and_name_them_in_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = |name: &str, text: &str| {
+            let path = dir.path().join(name);
+            std::fs::write(&path, text).unwrap();
+            path
+        };
+        let quad = file("quadruped.toml", DEFAULT_QUADRUPED_TOML);
+        assert_eq!(QuadrupedParams::load(&quad).unwrap(), QuadrupedParams::default());
+        let tank = file("towing_tank.toml", crate::params::DEFAULT_TOML);
+        assert_eq!(crate::TowingTankParams::load(&tank).unwrap(), crate::TowingTankParams::default());
+
+        let missing = dir.path().join("missing.toml");
+        for err in [QuadrupedParams::load(&missing).unwrap_err(), crate::TowingTankParams::load(&missing).unwrap_err()]
+        {
+            assert!(matches!(err, ParamsError::Read { .. }), "{err:?}");
+            assert!(err.to_string().starts_with(&format!("cannot read parameter file {}: ", missing.display())));
+        }
+        let broken = file("broken.toml", "version = ");
+        for err in [QuadrupedParams::load(&broken).unwrap_err(), crate::TowingTankParams::load(&broken).unwrap_err()] {
+            assert!(matches!(err, ParamsError::Parse { .. }), "{err:?}");
+            assert!(err.to_string().starts_with(&format!("malformed parameter file {}: ", broken.display())));
+        }
+        let v1 = file("v1.toml", &DEFAULT_QUADRUPED_TOML.replace("version = 2", "version = 1"));
+        assert!(matches!(QuadrupedParams::load(&v1), Err(ParamsError::Version { found: 1, .. })));
     }
 
     #[test]
