@@ -5,7 +5,8 @@
 
 use safeswim_core::gait::SinusoidalGait;
 use safeswim_sim::params::Water;
-use safeswim_sim::quadruped::body::{euler_rotation, quat_from_euler, BodyState, RigidBody, Vec6};
+use safeswim_sim::quadruped::body::{BodyState, RigidBody};
+use safeswim_sim::quadruped::math::{euler_rotation, quat_from_euler, Vec6};
 use safeswim_sim::{Quadruped, QuadrupedParams, TowingTankParams};
 use std::f64::consts::PI;
 

@@ -33,7 +33,7 @@
 //! (seeded from the trial's seed), so switching it on leaves the start disturbance and the
 //! process noise as they were, and switched off the simulator is bit for bit the still-water one.
 
-use super::body::{Mat3, Vec3};
+use super::math::{Mat3, Vec3};
 use super::params::TankParams;
 use crate::flow::{self, FlowRng, GaussMarkov};
 use crate::noise::GaussianSampler;

@@ -25,7 +25,7 @@
 //! `M_Y = 2(τ₁ᵧ + τ₂ᵧ) + h f_X`, `M_Z = 2(τ₁z + τ₂z)`: the L_x and L_y lever arms cancel between
 //! the two limbs of a pair (a test checks it).
 
-use super::body::{cross, Vec3, Vec6};
+use super::math::{cross, Vec3, Vec6};
 use super::params::HipPlacement;
 use crate::kinematics::LimbPose;
 use crate::limb_servos::LimbServos;

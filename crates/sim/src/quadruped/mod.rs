@@ -13,7 +13,8 @@
 //!   the surface; [`estimates`]: where the body's default added mass, inertia, damping and lift
 //!   damping come from; [`limbs`]: placement, flow and net wrench of the four limbs; [`tank`]:
 //!   walls and floor as inelastic contacts, the surface only as a last resort; [`current`]: the
-//!   tank's water moving in time and with position, which body and limbs feel relative to it.
+//!   tank's water moving in time and with position, which body and limbs feel relative to it;
+//!   [`math`]: the 3-, 6-vector, matrix and quaternion kit they share.
 //!
 //! ```
 //! use safeswim_core::JointPair;
@@ -31,6 +32,7 @@ pub mod body;
 pub mod current;
 pub mod estimates;
 pub mod limbs;
+pub mod math;
 pub mod params;
 pub mod simulator;
 pub mod tank;

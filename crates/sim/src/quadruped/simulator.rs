@@ -22,9 +22,10 @@
 //! force/torque sensor). Runs are deterministic bit for bit given the reset seed; a non-finite
 //! value ends the trial with [`QuadError::NonFinite`] instead of a panic.
 
-use super::body::{rotate, rotate_back, BodyState, RigidBody, Vec3, Vec6};
+use super::body::{BodyState, RigidBody};
 use super::current::TankCurrent;
 use super::limbs::{hip_positions, limb_flow, net_wrench, Limb, LimbLoad};
+use super::math::{rotate, rotate_back, Vec3, Vec6};
 use super::params::QuadrupedParams;
 use super::tank::Tank;
 use crate::noise::GaussianSampler;

@@ -14,7 +14,8 @@
 //! reach 0.22 m from their hips and would touch a wall only when the body does nearly so.
 //! Wall hydrodynamics (blockage, ground effect) are not modelled.
 
-use super::body::{quat_rotation, BodyState, Mat3, Quat};
+use super::body::BodyState;
+use super::math::{quat_rotation, Mat3, Quat};
 use super::params::QuadrupedParams;
 
 /// The tank's bounds and the body's half-extents.

@@ -150,7 +150,7 @@ fn walls_stop_the_robot() {
             touched |= s.wall_contact;
             assert!(q.inside_tank(1e-12), "beyond a wall at {} s: {:?}", s.time, s.state.eta);
             let e = s.state.eta;
-            front = front.max(e[0] + tank.reach(&super::body::quat_from_euler([e[3], e[4], e[5]]))[0]);
+            front = front.max(e[0] + tank.reach(&super::math::quat_from_euler([e[3], e[4], e[5]]))[0]);
         }
         let eta = q.state().eta;
         assert!(touched, "a minute of swimming should reach a wall: {eta:?}");

@@ -11,7 +11,7 @@ use super::limb::palette;
 use super::scene::{Point, Rgb, Scene, Shape, View, MARGIN};
 use crate::kinematics::LimbPose;
 use crate::params::TowingTankParams;
-use crate::quadruped::body::{quat_from_euler, quat_rotation, rotate, Vec3};
+use crate::quadruped::math::{quat_from_euler, quat_rotation, rotate, Vec3};
 use crate::quadruped::{QuadState, QuadrupedParams};
 
 /// Which projection.
