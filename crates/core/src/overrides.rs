@@ -7,6 +7,9 @@
 //! must have the field's type, except that an integer may stand for a float and a whole float
 //! for an integer. The result is deserialised again, so the configuration's own checks
 //! (`deny_unknown_fields`, enum names) run on it; validating ranges stays the caller's.
+//!
+//! [`get`], [`number`] and [`set`] are the dotted-key walk itself, on a TOML value, for callers
+//! that edit a document directly (the simulator's calibration knobs and bounds).
 
 use serde::{de::DeserializeOwned, Serialize};
 
@@ -30,7 +33,7 @@ pub enum OverrideError {
     NotATable {
         /// The dotted key.
         key: String,
-        /// The segment that is not a table.
+        /// The segment that is not a table (empty when the root itself is not one).
         part: String,
     },
     /// The value is neither a TOML literal nor a bare word for a string field.
@@ -92,16 +95,17 @@ pub fn parse_all<S: AsRef<str>>(texts: &[S]) -> Result<Vec<Override>, OverrideEr
 
 /// `value` with every override applied in order.
 pub fn apply<T: Serialize + DeserializeOwned>(value: &T, overrides: &[Override]) -> Result<T, OverrideError> {
-    let mut root = toml::Table::try_from(value).map_err(|e| OverrideError::Serialise(e.to_string()))?;
+    let table = toml::Table::try_from(value).map_err(|e| OverrideError::Serialise(e.to_string()))?;
+    let mut root = toml::Value::Table(table);
     // Keys that name an absent optional field are inserted; whether the type knows them is
     // checked on the result.
     let mut inserted = Vec::new();
     for o in overrides {
-        if set(&mut root, o)? {
+        if apply_one(&mut root, o)? {
             inserted.push(o);
         }
     }
-    let result: T = toml::Value::Table(root).try_into().map_err(|e: toml::de::Error| {
+    let result: T = root.try_into().map_err(|e: toml::de::Error| {
         let message = e.message();
         // A type with `deny_unknown_fields` names the inserted key it does not know.
         let last = |o: &&Override| o.key.rsplit('.').next().map(str::to_string).unwrap_or_default();
@@ -114,8 +118,9 @@ pub fn apply<T: Serialize + DeserializeOwned>(value: &T, overrides: &[Override])
         // A type without `deny_unknown_fields` ignores a key it does not know: catch it by
         // looking for the key in the result's own TOML form.
         let back = toml::Table::try_from(&result).map_err(|e| OverrideError::Serialise(e.to_string()))?;
+        let back = toml::Value::Table(back);
         for o in inserted {
-            if lookup(&back, &o.key).is_none() {
+            if get(&back, &o.key).is_none() {
                 return Err(OverrideError::UnknownKey { key: o.key.clone() });
             }
         }
@@ -123,23 +128,54 @@ pub fn apply<T: Serialize + DeserializeOwned>(value: &T, overrides: &[Override])
     Ok(result)
 }
 
-/// Sets one override in `root`; true when the field was absent and has been inserted.
-fn set(root: &mut toml::Table, o: &Override) -> Result<bool, OverrideError> {
-    let key = o.key.as_str();
+/// The value at the dotted `key` of `root`, if every part before the last names a table and
+/// the last is in it.
+pub fn get<'a>(root: &'a toml::Value, key: &str) -> Option<&'a toml::Value> {
+    key.split('.').try_fold(root, |at, part| at.as_table()?.get(part))
+}
+
+/// The number at the dotted `key` of `root`, an integer read as a float; `None` when there is
+/// no value there or it is not a number.
+pub fn number(root: &toml::Value, key: &str) -> Option<f64> {
+    let v = get(root, key)?;
+    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
+}
+
+/// Sets the dotted `key` of `root` to `value`, replacing what is there or adding it to the
+/// table of the part before the last. Every table on the way must exist.
+pub fn set(root: &mut toml::Value, key: &str, value: toml::Value) -> Result<(), OverrideError> {
+    let (table, last) = parent_mut(root, key)?;
+    table.insert(last.to_string(), value);
+    Ok(())
+}
+
+/// The table that holds the dotted `key` of `root`, and the key's last part.
+fn parent_mut<'a, 'k>(
+    root: &'a mut toml::Value,
+    key: &'k str,
+) -> Result<(&'a mut toml::Table, &'k str), OverrideError> {
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
         return Err(OverrideError::EmptyKey(key.to_string()));
     }
-    let (last, path) = parts.split_last().expect("split yields at least one part");
-    let mut table = root;
+    let Some((last, path)) = parts.split_last() else { return Err(OverrideError::EmptyKey(key.to_string())) };
+    let not_a_table = |part: &str| OverrideError::NotATable { key: key.to_string(), part: part.to_string() };
+    let mut table = root.as_table_mut().ok_or_else(|| not_a_table(""))?;
     for part in path {
         table = match table.get_mut(*part) {
             Some(toml::Value::Table(t)) => t,
-            Some(_) => return Err(OverrideError::NotATable { key: key.to_string(), part: part.to_string() }),
+            Some(_) => return Err(not_a_table(part)),
             None => return Err(OverrideError::UnknownKey { key: key.to_string() }),
         };
     }
-    match table.get_mut(*last) {
+    Ok((table, last))
+}
+
+/// Applies one override to `root`; true when the field was absent and has been inserted.
+fn apply_one(root: &mut toml::Value, o: &Override) -> Result<bool, OverrideError> {
+    let key = o.key.as_str();
+    let (table, last) = parent_mut(root, key)?;
+    match table.get_mut(last) {
         Some(slot) => {
             let value = parse_value(key, &o.value, Some(slot))?;
             let value = coerce(slot, value).map_err(|got| OverrideError::WrongType {
@@ -180,15 +216,6 @@ fn coerce(slot: &toml::Value, value: toml::Value) -> Result<toml::Value, &'stati
         (s, v) if s.type_str() == v.type_str() => Ok(v),
         (_, v) => Err(v.type_str()),
     }
-}
-
-fn lookup<'a>(root: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
-    let mut parts = key.split('.');
-    let mut v = root.get(parts.next()?)?;
-    for part in parts {
-        v = v.as_table()?.get(part)?;
-    }
-    Some(v)
 }
 
 #[cfg(test)]
@@ -262,5 +289,45 @@ mod tests {
         let l = Lenient { epochs: 1, limit: None };
         assert!(matches!(apply(&l, &ov(&["limt=1.0"])).unwrap_err(), OverrideError::UnknownKey { .. }));
         assert_eq!(apply(&l, &ov(&["limit=1.0"])).unwrap().limit, Some(1.0));
+    }
+
+    #[test]
+    fn dotted_keys_get_and_set_values_in_nested_tables() {
+        let mut doc: toml::Value =
+            toml::from_str("top = 1\n[a]\nx = 2.5\nname = \"n\"\n[a.b]\nn = 3\n[a.b.c]\ndeep = true\n").unwrap();
+        assert_eq!(get(&doc, "top").and_then(|v| v.as_integer()), Some(1));
+        assert_eq!(get(&doc, "a.b.c.deep").and_then(|v| v.as_bool()), Some(true));
+        assert!(get(&doc, "a.b").is_some_and(|v| v.is_table()));
+        assert_eq!(number(&doc, "a.x"), Some(2.5));
+        assert_eq!(number(&doc, "a.b.n"), Some(3.0), "an integer reads as a float");
+        assert_eq!(number(&doc, "a.name"), None, "a string is not a number");
+        // Missing keys, and keys that run through a value that is not a table.
+        assert_eq!(get(&doc, "a.y"), None);
+        assert_eq!(get(&doc, "nope.x"), None);
+        assert_eq!(get(&doc, "top.x"), None);
+        assert_eq!(get(&doc, "a.x.y"), None);
+        assert_eq!(get(&doc, "a..x"), None);
+
+        set(&mut doc, "a.b.n", toml::Value::Float(4.5)).unwrap();
+        assert_eq!(number(&doc, "a.b.n"), Some(4.5));
+        set(&mut doc, "a.b.c.new", toml::Value::Integer(7)).unwrap();
+        assert_eq!(number(&doc, "a.b.c.new"), Some(7.0), "a key absent from an existing table is added");
+        set(&mut doc, "fresh", toml::Value::Boolean(false)).unwrap();
+        assert_eq!(get(&doc, "fresh").and_then(|v| v.as_bool()), Some(false));
+        // The rest of the document is untouched.
+        assert_eq!(number(&doc, "a.x"), Some(2.5));
+        assert_eq!(get(&doc, "a.name").and_then(|v| v.as_str()), Some("n"));
+
+        let one = toml::Value::Integer(1);
+        assert_eq!(set(&mut doc, "nope.x", one.clone()), Err(OverrideError::UnknownKey { key: "nope.x".into() }));
+        assert_eq!(
+            set(&mut doc, "a.x.y", one.clone()),
+            Err(OverrideError::NotATable { key: "a.x.y".into(), part: "x".into() })
+        );
+        assert_eq!(set(&mut doc, "a..x", one.clone()), Err(OverrideError::EmptyKey("a..x".into())));
+        assert_eq!(set(&mut doc, "", one.clone()), Err(OverrideError::EmptyKey(String::new())));
+        let mut scalar = toml::Value::Integer(0);
+        assert_eq!(set(&mut scalar, "x", one), Err(OverrideError::NotATable { key: "x".into(), part: String::new() }));
+        assert_eq!(get(&scalar, "x"), None);
     }
 }

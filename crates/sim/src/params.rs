@@ -11,6 +11,7 @@ use crate::hydro::wagner::WagnerParams;
 use crate::hydro::ForceCoefficients;
 use crate::servo::{Drive, Motor, MotorParams, ServoModel, ServoParams, ServoProfile};
 use safeswim_core::chain::FilterConfig;
+use safeswim_core::overrides;
 use safeswim_core::{JointLimits, JointPair};
 use serde::{Deserialize, Serialize};
 use serde::de::DeserializeOwned;
@@ -310,15 +311,6 @@ pub const CALIBRATION_BOUNDS: [(&str, f64, f64); 15] = [
     ("servo.motor.knee.position_p_gain", 50.0, 5000.0),
 ];
 
-/// The number at a dotted key of a TOML document, if there is one.
-fn number_at(doc: &toml::Value, key: &str) -> Option<f64> {
-    let mut at = doc;
-    for part in key.split('.') {
-        at = at.get(part)?;
-    }
-    at.as_float().or_else(|| at.as_integer().map(|i| i as f64))
-}
-
 /// Parses a parameter set from TOML text and checks it with `validate` (each set has its own
 /// rules); `origin` names the source in errors. Shared by every parameter file's
 /// `from_toml_str`.
@@ -379,7 +371,7 @@ impl TowingTankParams {
 
     /// The numeric value at a dotted key (`hydro.folding.factor`), if the key names a number.
     pub fn value(&self, key: &str) -> Option<f64> {
-        number_at(&toml::Value::try_from(self).ok()?, key)
+        overrides::number(&toml::Value::try_from(self).ok()?, key)
     }
 
     /// Largest added moment of inertia of the web about the hip (straight limb) and the knee
@@ -504,7 +496,7 @@ impl TowingTankParams {
         // One serialisation for every key: validation runs on each environment built.
         let doc = toml::Value::try_from(self).map_err(|e| invalid("parameters", e.to_string()))?;
         for (key, lo, hi) in CALIBRATION_BOUNDS {
-            let Some(v) = number_at(&doc, key) else { continue };
+            let Some(v) = overrides::number(&doc, key) else { continue };
             if !(lo..=hi).contains(&v) {
                 return Err(invalid(
                     key,

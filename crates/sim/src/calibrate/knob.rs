@@ -8,6 +8,7 @@
 
 use super::CalibrationError;
 use crate::params::{TowingTankParams, CALIBRATION_BOUNDS};
+use safeswim_core::overrides;
 
 /// A scale factor: one uncertain number behind several keys of the file.
 struct Scale {
@@ -191,14 +192,10 @@ impl Knob {
     }
 }
 
+/// Replaces the number at `key` by `f` of it, as a float; `None` when `key` names no number.
 fn set_number(doc: &mut toml::Value, key: &str, f: impl FnOnce(f64) -> f64) -> Option<()> {
-    let mut at = doc;
-    for part in key.split('.') {
-        at = at.get_mut(part)?;
-    }
-    let old = at.as_float().or_else(|| at.as_integer().map(|i| i as f64))?;
-    *at = toml::Value::Float(f(old));
-    Some(())
+    let old = overrides::number(doc, key)?;
+    overrides::set(doc, key, toml::Value::Float(f(old))).ok()
 }
 
 /// `base` with each knob at its value, validated.
