@@ -162,9 +162,7 @@ pub fn write_band_panels(path: &Path, x_label: &str, panels: &[BandPanel]) -> Re
         for s in &panel.series {
             let mut outline: Vec<(f64, f64)> = s.points.iter().map(|&(x, _, _, hi)| (x, hi)).collect();
             outline.extend(s.points.iter().rev().map(|&(x, _, lo, _)| (x, lo)));
-            chart
-                .draw_series(std::iter::once(Polygon::new(outline, s.color.mix(0.18).filled())))
-                .map_err(drawing)?;
+            chart.draw_series(std::iter::once(Polygon::new(outline, s.color.mix(0.18).filled()))).map_err(drawing)?;
         }
         for s in &panel.series {
             let color = s.color;

@@ -132,11 +132,7 @@ impl RunDir {
     /// Reads the first `episodes` rows of `progress.csv`, whose columns must be the ones this
     /// build writes for the run's configuration.
     pub fn read_progress(&self, episodes: usize) -> Result<crate::progress_csv::ProgressLog> {
-        crate::progress_csv::ProgressLog::resume(
-            &self.progress(),
-            crate::cmd::train::header(&self.read_config()?),
-            episodes,
-        )
+        crate::progress_csv::ProgressLog::resume(&self.progress(), crate::train::header(&self.read_config()?), episodes)
     }
 
     /// Reads the resolved simulator parameters.

@@ -3,7 +3,7 @@
 use crate::args::{ParamsArg, SeedArg};
 use anyhow::Result;
 use clap::Args;
-use safeswim_lab::cmd::animate::{animate, AnimateOptions};
+use safeswim_lab::animate::{animate, AnimateOptions};
 use std::path::PathBuf;
 
 /// Options of `safeswim animate`.

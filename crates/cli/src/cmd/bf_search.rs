@@ -3,7 +3,7 @@
 use crate::bar::Bar;
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use safeswim_lab::cmd::bf_search::{search, BfSearchOptions, LiftMetric};
+use safeswim_lab::bf_search::{search, BfSearchOptions, LiftMetric};
 use std::path::PathBuf;
 
 /// Which lift statistic picks the demonstrations among the top-thrust gaits.

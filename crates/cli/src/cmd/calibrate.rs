@@ -4,7 +4,7 @@ use crate::args::SeedArg;
 use crate::bar::Bar;
 use anyhow::Result;
 use clap::Args;
-use safeswim_lab::cmd::calibrate::{fit, CalibrateOptions};
+use safeswim_lab::calibrate::{fit, CalibrateOptions};
 use safeswim_sim::calibrate::Calibration;
 use std::path::PathBuf;
 

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use safeswim_lab::cmd::eval::evaluate_run;
+use safeswim_lab::eval::evaluate_run;
 use safeswim_learn::constraint::CostSignal;
 use std::path::PathBuf;
 

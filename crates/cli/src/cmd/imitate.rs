@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use safeswim_lab::cmd::imitate::ImitateOptions;
+use safeswim_lab::imitate::ImitateOptions;
 use std::path::PathBuf;
 
 /// Options of `safeswim imitate`.
@@ -32,7 +32,7 @@ pub fn run(args: &ImitateArgs) -> Result<()> {
         sets: args.sets.clone(),
         out: args.out.clone(),
     };
-    let report = safeswim_lab::cmd::imitate::run(&options)?;
+    let report = safeswim_lab::imitate::run(&options)?;
     let first = report.bc_loss.first().copied().unwrap_or(f64::NAN);
     let last = report.bc_loss.last().copied().unwrap_or(f64::NAN);
     println!("imitated {} demonstrations ({} steps)", report.demos, report.steps);

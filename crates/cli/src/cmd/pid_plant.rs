@@ -4,7 +4,7 @@ use crate::bar::Bar;
 use crate::cmd::train::StartArgs;
 use anyhow::Result;
 use clap::Args;
-use safeswim_lab::cmd::pid_plant::{measure, PidPlantOptions, LAST_EVALS};
+use safeswim_lab::pid_plant::{measure, PidPlantOptions, LAST_EVALS};
 use safeswim_learn::preset::Preset;
 use std::path::PathBuf;
 

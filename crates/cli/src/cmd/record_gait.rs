@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use safeswim_lab::cmd::record_gait::{record, RecordSource};
+use safeswim_lab::record_gait::{record, RecordSource};
 use std::path::PathBuf;
 
 /// Options of `safeswim record-gait`.

@@ -3,7 +3,7 @@
 use crate::bar::Bar;
 use anyhow::Result;
 use clap::Args;
-use safeswim_lab::cmd::reproduce::{reproduce, ProfileChoice, ReproduceOptions};
+use safeswim_lab::reproduce::{reproduce, ProfileChoice, ReproduceOptions};
 use std::path::PathBuf;
 
 /// Options of `safeswim reproduce`.

@@ -3,7 +3,7 @@
 use crate::args::{ParamsArg, SeedArg};
 use anyhow::Result;
 use clap::{Args, Subcommand};
-use safeswim_lab::cmd::rig::{
+use safeswim_lab::rig::{
     self, BenchOptions, EmulateOptions, EmulateRobotOptions, RigCheck, RobotEmulation, TankEmulation,
 };
 use std::path::{Path, PathBuf};

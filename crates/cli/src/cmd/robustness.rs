@@ -4,7 +4,7 @@ use crate::args::OutArg;
 use crate::bar::Bar;
 use anyhow::Result;
 use clap::Args;
-use safeswim_lab::cmd::robustness::{self, RobustnessOptions};
+use safeswim_lab::robustness::{self, RobustnessOptions};
 use std::path::PathBuf;
 
 /// Where `robustness` writes without `--out`.

@@ -3,7 +3,7 @@
 use crate::args::{ParamsArg, SeedArg};
 use anyhow::Result;
 use clap::Args;
-use safeswim_lab::cmd::sim::{self, SimOptions, SimSummary};
+use safeswim_lab::sim::{self, SimOptions, SimSummary};
 use safeswim_sim::servo::ServoModel;
 use std::path::PathBuf;
 

@@ -3,9 +3,9 @@
 use crate::bar::{Bar, SWEEP_EPISODES};
 use anyhow::Result;
 use clap::{Args, Subcommand, ValueEnum};
-use safeswim_lab::cmd::sweep::manifest::Sweep;
-use safeswim_lab::cmd::sweep::state::Status;
-use safeswim_lab::cmd::sweep::{self as lab, collect, task, CancelOptions, RunOptions, Started, VariantState};
+use safeswim_lab::sweep::manifest::Sweep;
+use safeswim_lab::sweep::state::Status;
+use safeswim_lab::sweep::{self as lab, collect, task, CancelOptions, RunOptions, Started, VariantState};
 use std::path::PathBuf;
 
 /// Options of `safeswim sweep`.

@@ -4,8 +4,8 @@ use crate::args::ParamsArg;
 use anyhow::Result;
 use clap::Args;
 use safeswim_core::primitive::Coordination;
-use safeswim_lab::cmd::swim::rig::RigSwim;
-use safeswim_lab::cmd::swim::{self, SwimOptions, SwimReport};
+use safeswim_lab::swim::rig::RigSwim;
+use safeswim_lab::swim::{self, SwimOptions, SwimReport};
 use std::path::{Path, PathBuf};
 
 /// Options of `safeswim swim`.

@@ -3,7 +3,7 @@
 use crate::bar::Bar;
 use anyhow::Result;
 use clap::Args;
-use safeswim_lab::cmd::train::{Session, StartFiles, TrainPlan, TrainSpec};
+use safeswim_lab::train::{Session, StartFiles, TrainPlan, TrainSpec};
 use safeswim_lab::progress::Progress;
 use safeswim_learn::preset::Preset;
 use std::path::PathBuf;

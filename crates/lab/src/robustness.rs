@@ -6,8 +6,8 @@
 //! level the report gives the mean reward, the constraint-violation rate (a rollout violates when
 //! any active constraint's average cost exceeds its limit), the mean lift cost and its CVaR₀.₉.
 
-use crate::cmd::learning::make_env;
 use crate::error::{bail, Context, Result};
+use crate::learning::make_env;
 use crate::output::{ensure_dir, write_json};
 use crate::plot::{write_panels, Panel, Series, PALETTE};
 use crate::progress::Progress;
@@ -26,7 +26,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// The embedded default sweep.
-pub const DEFAULT_SPEC: &str = include_str!("../../robustness/default.toml");
+pub const DEFAULT_SPEC: &str = include_str!("../robustness/default.toml");
 
 /// Which runs a robustness sweep evaluates, over which spec, and where it writes.
 #[derive(Debug, Clone)]

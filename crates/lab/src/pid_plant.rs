@@ -8,12 +8,12 @@
 //! --set pid.kp=0 --set pid.ki=0 --set pid.kd=0 --set pid.lambda_init=<λ> --out
 //! OUT/lambda-<λ>-s<seed>`); the command then finds them finished and only analyses them.
 
-use crate::cmd::sweep::manifest::{Base, Group, ManifestFile, Sweep, SWEEP_DIR};
-use crate::cmd::train::StartFiles;
 use crate::error::{bail, Context, Result};
 use crate::output::{ensure_dir, write_json};
 use crate::progress::Progress;
 use crate::run_dir::RunDir;
+use crate::sweep::manifest::{Base, Group, ManifestFile, Sweep, SWEEP_DIR};
+use crate::train::StartFiles;
 use safeswim_learn::pid::PidConfig;
 use safeswim_learn::pid_design::{design, fit_fopdt, pooled_sd, white_noise_sd, Design};
 use safeswim_learn::preset::Preset;
@@ -122,7 +122,7 @@ pub fn measure(args: &PidPlantOptions, progress: &dyn Progress) -> Result<PlantR
     };
     let sweep = Sweep::resolve(file, &root.join(SWEEP_DIR).join("manifest.toml"))?;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build().context("starting worker threads")?;
-    let failures = crate::cmd::sweep::task::run_local(&sweep, &pool, progress)?;
+    let failures = crate::sweep::task::run_local(&sweep, &pool, progress)?;
     if !failures.is_empty() {
         let lines: Vec<String> = failures.into_iter().map(|(_, e)| e).collect();
         bail!("{} run(s) failed:\n  {}", lines.len(), lines.join("\n  "));

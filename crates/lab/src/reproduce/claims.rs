@@ -2,7 +2,7 @@
 
 use super::paper;
 use super::summary::{interval, label, within_method_slope, Results, BOOTSTRAP, SLOPE_METHODS};
-use crate::cmd::swim::SwimReport;
+use crate::swim::SwimReport;
 use safeswim_core::stats::{self, Aggregate, ConfidenceInterval};
 use std::fmt;
 
@@ -480,8 +480,7 @@ fn distance_claims(r: &Results) -> Vec<Claim> {
 /// Fig. 5: force statistics of each method's best gait, each changed the way the paper's sign says.
 fn force_claims(r: &Results) -> Vec<Claim> {
     let mut out = Vec::new();
-    let stat =
-        |m: &str, f: fn(&crate::cmd::swim::SwimReport) -> f64| r.best_gait(m).and_then(|g| g.swim.as_ref()).map(f);
+    let stat = |m: &str, f: fn(&crate::swim::SwimReport) -> f64| r.best_gait(m).and_then(|g| g.swim.as_ref()).map(f);
     // The sign of the paper's change says which way the claim goes.
     for (what, other, paper) in paper::FORCE_CHANGES {
         let f: Statistic = match what {

@@ -24,17 +24,17 @@ mod settle;
 mod study;
 pub(crate) mod summary;
 
-use crate::cmd::bf_search::{self, BfSearchOptions, LiftMetric};
-use crate::cmd::eval::cached_evaluation;
-use crate::cmd::imitate::{self, ImitateOptions};
-use crate::cmd::record_gait::{record_run, record_sinusoid};
-use crate::cmd::robustness;
-use crate::cmd::sweep::manifest::Sweep;
-use crate::cmd::swim::{swim_trials, write_outputs, SwimReport};
+use crate::bf_search::{self, BfSearchOptions, LiftMetric};
 use crate::error::{bail, Context, Result};
+use crate::eval::cached_evaluation;
+use crate::imitate::{self, ImitateOptions};
 use crate::output::{ensure_dir, write_json};
 use crate::progress::Progress;
+use crate::record_gait::{record_run, record_sinusoid};
+use crate::robustness;
 use crate::run_dir::RunDir;
+use crate::sweep::manifest::Sweep;
+use crate::swim::{swim_trials, write_outputs, SwimReport};
 use profile::Profile;
 use safeswim_core::gait::{SinusoidalGait, GAIT_PARAMETERS};
 use safeswim_core::io::write_atomic;
@@ -250,7 +250,7 @@ fn write_variant_configs(p: &Profile, l: &Layout) -> Result<()> {
 /// The training stage as a sweep manifest: the grid of presets × seeds, and ACPPO-PID on the
 /// same seeds with the study's and the randomised variant's configs, in `train/`.
 fn training_sweep(p: &Profile, l: &Layout) -> Result<Sweep> {
-    use crate::cmd::sweep::manifest::{Base, Group, ManifestFile};
+    use crate::sweep::manifest::{Base, Group, ManifestFile};
     let root = std::path::absolute(&l.root).context("resolving the output directory")?;
     let at = |path: PathBuf| root.join(path.strip_prefix(&l.root).unwrap_or(&path));
     let list = |values: Vec<toml::Value>| toml::Value::Array(values);
@@ -302,7 +302,7 @@ fn training_sweep(p: &Profile, l: &Layout) -> Result<Sweep> {
         group: groups,
         ..ManifestFile::default()
     };
-    Sweep::resolve(file, &at(l.train()).join(crate::cmd::sweep::manifest::SWEEP_DIR).join("manifest.toml"))
+    Sweep::resolve(file, &at(l.train()).join(crate::sweep::manifest::SWEEP_DIR).join("manifest.toml"))
 }
 
 /// Stage 3: the training sweep on the local backend: finished runs are skipped, unfinished
@@ -310,7 +310,7 @@ fn training_sweep(p: &Profile, l: &Layout) -> Result<Sweep> {
 fn stage_train(p: &Profile, l: &Layout, pool: &rayon::ThreadPool, progress: &dyn Progress) -> Result<()> {
     write_variant_configs(p, l)?;
     let sweep = training_sweep(p, l)?;
-    let failures = crate::cmd::sweep::task::run_local(&sweep, pool, progress)?;
+    let failures = crate::sweep::task::run_local(&sweep, pool, progress)?;
     if !failures.is_empty() {
         let lines: Vec<String> = failures.into_iter().map(|(_, e)| e).collect();
         bail!("{} training run(s) failed:\n  {}", lines.len(), lines.join("\n  "));
@@ -495,7 +495,7 @@ fn stage_swim(p: &Profile, l: &Layout, gaits: &mut [GaitEntry], limb: &TowingTan
 /// Animations for the report: each method's first gait, one cycle on the towing tank and its
 /// first free-swimming trial on the quadruped (kept when already there).
 fn stage_animations(p: &Profile, l: &Layout, gaits: &[GaitEntry], limb: &TowingTankParams) -> Result<()> {
-    use crate::cmd::animate::{quad_frames, tank_frames};
+    use crate::animate::{quad_frames, tank_frames};
     let body = QuadrupedParams::default();
     for g in gaits.iter().filter(|g| g.index == 1) {
         for quadruped in [false, true] {

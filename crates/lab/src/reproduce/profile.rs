@@ -10,11 +10,11 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The embedded `paper` profile.
-pub const PAPER_TOML: &str = include_str!("../../../profiles/paper.toml");
+pub const PAPER_TOML: &str = include_str!("../../profiles/paper.toml");
 /// The embedded `rigorous` profile.
-pub const RIGOROUS_TOML: &str = include_str!("../../../profiles/rigorous.toml");
+pub const RIGOROUS_TOML: &str = include_str!("../../profiles/rigorous.toml");
 /// The embedded `quick` profile.
-pub const QUICK_TOML: &str = include_str!("../../../profiles/quick.toml");
+pub const QUICK_TOML: &str = include_str!("../../profiles/quick.toml");
 
 /// Sizes of every stage.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -5,10 +5,10 @@
 //! does), a gait primitive file, or a sinusoid; it is played from rest for `--cycles` cycles and
 //! every frame of `--fps` is drawn by the renderer of `safeswim_sim::render`.
 
-use crate::cmd::record_gait::record_run;
-use crate::cmd::swim::{load_quad_params, resolve_primitive};
 use crate::error::{bail, Context, Result};
 use crate::inputs::load_params;
+use crate::record_gait::record_run;
+use crate::swim::{load_quad_params, resolve_primitive};
 use safeswim_core::io::write_atomic;
 use safeswim_core::primitive::{limb_setpoints, Coordination, GaitPrimitive};
 use safeswim_sim::render::{animated_svg, fitted_height, limb_scene, quad_scene, Projection, QuadFrame, Sheet};

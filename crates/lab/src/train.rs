@@ -6,9 +6,9 @@
 //! TensorBoard log gets a restart marker, so the resumed run is bit-identical to an
 //! uninterrupted one (wall-time columns aside).
 
-use crate::cmd::learning::{env_settings, load_config, load_demos, make_any_env, randomize};
 use crate::error::{bail, Context, Result};
 use crate::inputs::load_params;
+use crate::learning::{env_settings, load_config, load_demos, make_any_env, randomize};
 use crate::output::ensure_dir;
 use crate::plot::{write_panels, Panel, Series, PALETTE};
 use crate::progress_csv::ProgressLog;
@@ -93,7 +93,7 @@ impl TrainSpec {
         if let Some(n) = self.episodes {
             base.episodes = n;
         }
-        let cfg = crate::cmd::learning::apply_sets(&self.preset.apply(base), &self.sets)?;
+        let cfg = crate::learning::apply_sets(&self.preset.apply(base), &self.sets)?;
         cfg.validate().context("invalid learner configuration")?;
         Ok(cfg)
     }

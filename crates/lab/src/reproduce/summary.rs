@@ -3,9 +3,9 @@
 use super::profile::Profile;
 use super::settle::{self, Settling};
 use super::Timings;
-use crate::cmd::swim::SwimReport;
 use crate::method::Method;
 use crate::report::{Block, Document};
+use crate::swim::SwimReport;
 use safeswim_core::primitive::GaitPrimitive;
 use safeswim_core::stats::{self, Aggregate, BootstrapConfig, ConfidenceInterval};
 use safeswim_learn::eval::{mean_std, EvalReport};

@@ -5,9 +5,9 @@
 //! ([`safeswim_core::primitive::extract_cycle`]). A sinusoid, such as the BF gait, is sampled
 //! over one period. Either way the primitive is what `safeswim swim` plays on the quadruped.
 
-use crate::cmd::learning::make_env;
 use crate::error::{Context, Result};
 use crate::inputs::{load_params, resolve_gait};
+use crate::learning::make_env;
 use crate::run_dir::RunDir;
 use safeswim_core::gait::SinusoidalGait;
 use safeswim_core::primitive::{extract_cycle, GaitPrimitive};

@@ -2,8 +2,8 @@
 //! domain randomisation, over the embedded sweep of `safeswim robustness`; a report section with
 //! each method's violation rate and reward away from still water.
 
-use crate::cmd::robustness::{MethodLevel, Spec};
 use crate::report::Block;
+use crate::robustness::{MethodLevel, Spec};
 
 /// The method label of the randomised variant's runs.
 pub const RANDOMIZED: &str = "acppo-pid+dr";

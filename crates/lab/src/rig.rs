@@ -135,7 +135,7 @@ impl RobotEmulation {
     pub fn start(o: &EmulateRobotOptions) -> Result<Self> {
         let cfg = QuadRigConfig::load(&o.config)?;
         let limb = load_params(o.params.as_deref())?;
-        let body = crate::cmd::swim::load_quad_params(o.quad_params.as_deref())?;
+        let body = crate::swim::load_quad_params(o.quad_params.as_deref())?;
         let plant = safeswim_sim::QuadPlant::new(&limb, body, [limb.reset; 4], o.seed)?;
         safeswim_rig::signal::install().context("installing the Ctrl-C handler")?;
         let emu = RobotEmulator::start(&cfg, Box::new(plant), Arc::new(Faults::default()), o.tracker_hz)

@@ -1,7 +1,7 @@
 //! `safeswim imitate`: behaviour cloning of the policy from the BF demonstrations.
 
-use crate::cmd::learning::{load_config, load_demos};
 use crate::error::{Context, Result};
+use crate::learning::{load_config, load_demos};
 use crate::output::{ensure_dir, write_json};
 use safeswim_learn::imitation::{imitate, ImitationReport};
 use std::path::PathBuf;

@@ -15,11 +15,11 @@
 
 pub mod rig;
 
-use crate::cmd::record_gait::record_sinusoid;
 use crate::error::{bail, Context, Result};
 use crate::inputs::{load_params, resolve_gait};
 use crate::output::{ensure_dir, num, write_csv, write_json};
 use crate::plot::{write_panels, Panel, Series, PALETTE};
+use crate::record_gait::record_sinusoid;
 use safeswim_core::primitive::{limb_setpoints, Coordination, GaitPrimitive, FORMAT as PRIMITIVE_FORMAT};
 use safeswim_core::JointPair;
 use safeswim_learn::eval::mean_std;

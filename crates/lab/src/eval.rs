@@ -1,8 +1,8 @@
 //! `safeswim eval`: a trained (or imitation) model in inference mode — the mean action — over
 //! several rollouts; episode reward and average cost, mean ± std.
 
-use crate::cmd::learning::make_any_env;
 use crate::error::{Context, Result};
+use crate::learning::make_any_env;
 use crate::output::write_json;
 use crate::rig_env::load_rig;
 use crate::run_dir::{RunDir, RunInfo};

@@ -7,7 +7,7 @@
 //! it (a harmonic or subharmonic lock; a gradual change of stroke is not one). The final
 //! evaluation rollouts are held against the period of the final policy as `record-gait` finds
 //! it on a record of its own (one inference episode on another env seed than the evaluation's,
-//! [`crate::cmd::record_gait::record_run`]): how many have an `H` more than one step from the
+//! [`crate::record_gait::record_run`]): how many have an `H` more than one step from the
 //! `H` that period gives, `⌊T⌋`.
 
 use super::profile::Profile;
@@ -64,7 +64,7 @@ pub fn measure(p: &Profile, l: &Layout, evals: &[super::summary::MethodEval]) ->
             let dir = RunDir::at(&root);
             let rate = dir.read_params()?.timing.control_rate_hz as f64;
             // Another seed than the evaluation's: an independent record of the same policy.
-            let gait_period = match crate::cmd::record_gait::record_run(&root, p.eval.seed.wrapping_add(1)) {
+            let gait_period = match crate::record_gait::record_run(&root, p.eval.seed.wrapping_add(1)) {
                 Ok(g) => Some(g.period_s * rate),
                 Err(e) => {
                     tracing::warn!("{}: no gait period to hold its cycles against: {}", root.display(), e.chain());

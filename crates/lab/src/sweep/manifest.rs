@@ -35,10 +35,10 @@
 //! or non-list axes, `--set` keys the learner config does not have and directory templates that
 //! do not give every variant its own directory — all before anything runs.
 
-use crate::cmd::train::{Session, StartFiles, TrainPlan, TrainSpec};
 use crate::error::{bail, Context, Result};
 use crate::inputs::load_params;
 use crate::run_dir::RunDir;
+use crate::train::{Session, StartFiles, TrainPlan, TrainSpec};
 use safeswim_learn::preset::Preset;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};

@@ -4,10 +4,10 @@
 
 use super::manifest::{Sweep, Variant};
 use super::state;
-use crate::cmd::eval::cached_evaluation;
-use crate::cmd::reproduce::summary::seed_summary;
 use crate::error::Result;
+use crate::eval::cached_evaluation;
 use crate::output::{num, write_csv, write_json};
+use crate::reproduce::summary::seed_summary;
 use rayon::prelude::*;
 use safeswim_core::io::write_atomic;
 use serde::Serialize;

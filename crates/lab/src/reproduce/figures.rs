@@ -145,7 +145,7 @@ fn force_figure(r: &Results, l: &Layout) -> Result<()> {
     let methods = swum(r);
     let best: Vec<_> = methods.iter().filter_map(|m| r.best_gait(m).and_then(|g| g.swim.as_ref())).collect();
     let categories: Vec<String> = methods.iter().map(|m| label(m).to_string()).collect();
-    let panel = |title: &str, unit: &str, f: &dyn Fn(&crate::cmd::swim::SwimReport) -> [f64; 2], c: usize| BarPanel {
+    let panel = |title: &str, unit: &str, f: &dyn Fn(&crate::swim::SwimReport) -> [f64; 2], c: usize| BarPanel {
         title: title.into(),
         y_label: unit.into(),
         categories: categories.clone(),
@@ -222,7 +222,7 @@ pub fn write_all(r: &Results, l: &Layout) -> Result<()> {
     if let Some(rb) = &r.robustness {
         let (violation, reward) =
             (l.figures().join("fig8_robustness_violation.svg"), l.figures().join("fig9_robustness_reward.svg"));
-        crate::cmd::robustness::write_curves(&violation, &reward, &rb.spec, &rb.methods)?;
+        crate::robustness::write_curves(&violation, &reward, &rb.spec, &rb.methods)?;
     }
     Ok(())
 }
