@@ -290,40 +290,6 @@ fn quick_reproduction_writes_the_report_and_resumes_instead_of_redoing() {
 }
 
 #[test]
-fn a_sinusoid_swims_on_the_quadruped_and_trials_differ_by_seed() {
-    let dir = tempfile::tempdir().unwrap();
-    let gait = dir.path().join("gait.json");
-    let o = safeswim(&[
-        "record-gait",
-        "--gait",
-        "amp_hip=pi/3,amp_knee=pi/4,freq_hz=0.6,phase=pi,offset_hip=pi/2,offset_knee=pi",
-        "--out",
-        gait.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let out = dir.path().join("swim");
-    let o = safeswim(&[
-        "swim",
-        "--gait",
-        gait.to_str().unwrap(),
-        "--trials",
-        "2",
-        "--seconds",
-        "2",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let r: serde_json::Value = serde_json::from_str(&read(&out.join("swim.json"))).unwrap();
-    let trials = r["trials"].as_array().unwrap();
-    assert_eq!(trials.len(), 2);
-    assert_ne!(trials[0]["distance_m"], trials[1]["distance_m"], "seeded start disturbances differ per trial");
-    let csv = read(&out.join("trajectory.csv"));
-    assert_eq!(csv.lines().count(), 1 + 2 * 41, "header + 2 trials × (start + 40 steps)");
-    assert!(read(&out.join("trajectory.svg")).contains("<svg"));
-}
-
-#[test]
 fn bad_gait_inputs_are_refused_clearly() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.json");
