@@ -100,18 +100,18 @@ fn main() -> ExitCode {
         .init();
     let result: anyhow::Result<()> = match &cli.command {
         Command::Sim(a) => cmd::sim::run(a),
-        Command::BfSearch(a) => cmd::bf_search::run(a).map_err(Into::into),
-        Command::Imitate(a) => cmd::imitate::run(a).map_err(Into::into),
-        Command::Train(a) => cmd::train::run(a).map_err(Into::into),
-        Command::Eval(a) => cmd::eval::run(a).map_err(Into::into),
-        Command::RecordGait(a) => cmd::record_gait::run(a).map_err(Into::into),
+        Command::BfSearch(a) => cmd::bf_search::run(a),
+        Command::Imitate(a) => cmd::imitate::run(a),
+        Command::Train(a) => cmd::train::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
+        Command::RecordGait(a) => cmd::record_gait::run(a),
         Command::Swim(a) => cmd::swim::run(a),
-        Command::Reproduce(a) => cmd::reproduce::run(a).map_err(Into::into),
+        Command::Reproduce(a) => cmd::reproduce::run(a),
         Command::Animate(a) => cmd::animate::run(a),
         Command::Calibrate(a) => cmd::calibrate::run(a),
         Command::Robustness(a) => cmd::robustness::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
-        Command::PidPlant(a) => cmd::pid_plant::run(a).map_err(Into::into),
+        Command::PidPlant(a) => cmd::pid_plant::run(a),
         Command::Rig(a) => cmd::rig::run(a),
     };
     match result {

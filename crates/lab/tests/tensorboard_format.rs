@@ -8,11 +8,11 @@
 mod common;
 
 use common::events::*;
+use safeswim_lab::tensorboard::{crc32c, list_event_files, masked_crc32c, wall_time_now, EventWriter};
 use std::collections::BTreeMap;
 use std::fs;
 use std::io::Write;
 use std::path::Path;
-use safeswim_lab::tensorboard::{crc32c, list_event_files, masked_crc32c, wall_time_now, EventWriter};
 
 fn assert_file_version_event(event: &Event) {
     assert_eq!(event.file_version.as_deref(), Some("brain.Event:2"));

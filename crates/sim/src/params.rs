@@ -13,8 +13,8 @@ use crate::servo::{Drive, Motor, MotorParams, ServoModel, ServoParams, ServoProf
 use safeswim_core::chain::FilterConfig;
 use safeswim_core::overrides;
 use safeswim_core::{JointLimits, JointPair};
-use serde::{Deserialize, Serialize};
 use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 

@@ -3,8 +3,8 @@
 use crate::bar::Bar;
 use anyhow::Result;
 use clap::Args;
-use safeswim_lab::train::{Session, StartFiles, TrainPlan, TrainSpec};
 use safeswim_lab::progress::Progress;
+use safeswim_lab::train::{Session, StartFiles, TrainPlan, TrainSpec};
 use safeswim_learn::preset::Preset;
 use std::path::PathBuf;
 
