@@ -11,9 +11,9 @@
 //!   env it trained in, and its episode-level cost model, the one `eval` judges a rollout by.
 
 use safeswim_core::{JointPair, JointState, Observation, Wrench, ACT_DIM, OBS_DIM};
-use safeswim_lab::cmd::train::{Session, StartFiles, TrainSpec};
 use safeswim_lab::error::{Context, LabError, Result};
 use safeswim_lab::run_dir::{RunDir, RunInfo};
+use safeswim_lab::train::{Session, StartFiles, TrainSpec};
 use safeswim_learn::config::PpoConfig;
 use safeswim_learn::log::EpisodeLog;
 use safeswim_learn::model::ModelSnapshot;
@@ -120,7 +120,7 @@ pub fn observation_from_array(a: &[f64; OBS_DIM]) -> Observation {
 }
 
 /// The parameters of the env a run trained in: its `params.toml` with the phase clock and the
-/// reset pose of its `run.json` (what [`safeswim_lab::cmd::learning::make_env`] sets on the
+/// reset pose of its `run.json` (what [`safeswim_lab::learning::make_env`] sets on the
 /// simulator).
 pub fn run_env_params(params: &TowingTankParams, info: &RunInfo) -> Result<TowingTankParams> {
     let mut p = params.clone();
@@ -199,7 +199,7 @@ mod tests {
     use super::*;
     use crate::tank::{TankConfig, TankCore};
     use safeswim_core::Env;
-    use safeswim_lab::cmd::train::TrainPlan;
+    use safeswim_lab::train::TrainPlan;
 
     #[test]
     fn an_observation_round_trips_through_its_array() {
@@ -274,14 +274,14 @@ mod tests {
         let read = |d: &Path| std::fs::read(d.join("checkpoint.ckpt")).unwrap();
         assert!(read(&straight) == read(&stopped), "the resumed run's checkpoint differs");
 
-        let (_, _, report) = safeswim_lab::cmd::eval::evaluate_run(&straight, 2, 9, None).unwrap();
+        let (_, _, report) = safeswim_lab::eval::evaluate_run(&straight, 2, 9, None).unwrap();
         let mut policy = TrainedPolicy::load(&straight).unwrap();
         // The Python env's core, built from the policy's parameters as `Policy.make_env` builds
         // it (their TOML text), against the lab's env for `eval`.
         let text = policy.env_params().to_toml_string();
         let params = TowingTankParams::from_toml_str(&text, "env").unwrap();
         assert_eq!(&params, policy.env_params());
-        let mut lab_env = safeswim_lab::cmd::learning::make_env(
+        let mut lab_env = safeswim_lab::learning::make_env(
             &policy.env_params().clone(),
             policy.info().phase_clock_hz,
             policy.info().reset_pose,

@@ -9,7 +9,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use safeswim_core::{JointPair, OBS_DIM};
-use safeswim_lab::cmd::train::{Session, TrainPlan};
+use safeswim_lab::train::{Session, TrainPlan};
 use safeswim_learn::log::EpisodeLog;
 use std::path::PathBuf;
 
@@ -85,7 +85,7 @@ fn train(
 #[pyo3(signature = (run_dir, rollouts=3, seed=0))]
 fn evaluate(py: Python<'_>, run_dir: PathBuf, rollouts: usize, seed: u64) -> PyResult<String> {
     let (_, _, report) =
-        py.detach(|| safeswim_lab::cmd::eval::evaluate_run(&run_dir, rollouts, seed, None)).map_err(lab_py_err)?;
+        py.detach(|| safeswim_lab::eval::evaluate_run(&run_dir, rollouts, seed, None)).map_err(lab_py_err)?;
     serde_json::to_string(&report).map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
@@ -200,7 +200,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(train, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(eval_env_seed, m)?)?;
-    let defaults = safeswim_lab::cmd::train::StartFiles::default();
+    let defaults = safeswim_lab::train::StartFiles::default();
     m.add("DEFAULT_DEMOS", defaults.demos.to_string_lossy().into_owned())?;
     m.add("DEFAULT_IL", defaults.il.to_string_lossy().into_owned())?;
     Ok(())

@@ -282,3 +282,14 @@ def test_float64_observations_are_the_float32_ones_unrounded():
         safeswim.TowingTankEnv(params_toml=wide.params_toml, params_file="x.toml")
     with pytest.raises(ValueError, match="float32 or float64"):
         safeswim.TowingTankEnv(dtype=np.int32)
+
+
+def test_overrides_as_a_mapping_are_the_key_value_strings(tmp_path, inputs, py_run):
+    sets = {k: int(v) for k, v in (s.split("=") for s in SMALL)}
+    run = safeswim.train(
+        "acppo-pid", seed=SEED, episodes=EPISODES, sets=sets, params=inputs.params, demos=inputs.demos,
+        il=inputs.il, out=tmp_path / "run",
+    )
+    assert (run / "config.toml").read_bytes() == (py_run / "config.toml").read_bytes()
+    with pytest.raises(TypeError, match="KEY=VALUE"):
+        safeswim.train(sets="gamma=0.9", demos=inputs.demos, out=tmp_path / "x")
