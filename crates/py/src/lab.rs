@@ -6,12 +6,15 @@
 //! - [`run_session`]: a [`Session`] trained to its end, with a callback after every episode
 //!   that may stop it (Ctrl-C in Python): the episode's checkpoint is written before the
 //!   callback runs, so a stopped run resumes from it;
+//! - [`run_with_progress`]: a long stage (the paper's reproduction) on a thread of its own, its
+//!   [`Progress`] calls handed to the caller's thread, which may stop it (Ctrl-C in Python);
 //! - [`TrainedPolicy`]: a run's policy in inference mode (the mean action, clipped to
 //!   `[-1, 1]` as [`safeswim_learn::eval::inference_episode`] clips it), the parameters of the
 //!   env it trained in, and its episode-level cost model, the one `eval` judges a rollout by.
 
 use safeswim_core::{JointPair, JointState, Observation, Wrench, ACT_DIM, OBS_DIM};
 use safeswim_lab::error::{Context, LabError, Result};
+use safeswim_lab::progress::Progress;
 use safeswim_lab::run_dir::{RunDir, RunInfo};
 use safeswim_lab::train::{Session, StartFiles, TrainSpec};
 use safeswim_learn::config::PpoConfig;
@@ -23,6 +26,9 @@ use safeswim_learn::runner::PolicyRunner;
 use safeswim_sim::TowingTankParams;
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::Duration;
 
 /// The inputs of `safeswim.train` that name files; `None` is the CLI's default.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -105,6 +111,109 @@ pub fn run_session<E>(
             Err(TrainStop::Stopped(stop.expect("the callback stored its error before unwinding")))
         }
         Err(payload) => resume_unwind(payload),
+    }
+}
+
+/// One call a long stage made on its [`Progress`], as [`run_with_progress`] hands it over.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ProgressEvent {
+    /// [`Progress::start`]: a phase of this many units begins.
+    Start(u64),
+    /// [`Progress::set_length`].
+    Length(u64),
+    /// [`Progress::advance`]: this many more units are done.
+    Advance(u64),
+    /// [`Progress::set_position`].
+    Position(u64),
+    /// [`Progress::message`].
+    Message(String),
+    /// [`Progress::finish`].
+    Finish,
+}
+
+/// A [`Progress`] that sends every call to the thread that waits on the work, and unwinds the
+/// calling stage (out of any worker thread) once that thread asked to stop.
+struct ChannelProgress {
+    events: mpsc::Sender<ProgressEvent>,
+    stop: AtomicBool,
+}
+
+impl ChannelProgress {
+    fn send(&self, e: ProgressEvent) {
+        if self.stop.load(Ordering::SeqCst) {
+            resume_unwind(Box::new(StopAfterEpisode));
+        }
+        // The receiver outlives the work: a send cannot fail while it runs.
+        let _ = self.events.send(e);
+    }
+}
+
+impl Progress for ChannelProgress {
+    fn start(&self, len: u64) {
+        self.send(ProgressEvent::Start(len));
+    }
+    fn set_length(&self, len: u64) {
+        self.send(ProgressEvent::Length(len));
+    }
+    fn advance(&self, n: u64) {
+        self.send(ProgressEvent::Advance(n));
+    }
+    fn set_position(&self, pos: u64) {
+        self.send(ProgressEvent::Position(pos));
+    }
+    fn message(&self, msg: &str) {
+        self.send(ProgressEvent::Message(msg.to_string()));
+    }
+    fn finish(&self) {
+        self.send(ProgressEvent::Finish);
+    }
+}
+
+/// How often [`run_with_progress`] calls back while no progress arrives (for Ctrl-C).
+pub const PROGRESS_TICK: Duration = Duration::from_millis(100);
+
+/// Runs `work` on a thread of its own and calls `on_event` on this one: with every progress
+/// event `work` reports, from whichever thread, and with `None` at least every
+/// [`PROGRESS_TICK`] (a chance to check for Ctrl-C). When `on_event` fails, `work` is stopped at
+/// its next progress call (unwound from there, the way a panic would be) and, once it has
+/// ended, the failure comes back as [`TrainStop::Stopped`]; what `work` wrote until then stays
+/// (a reproduction resumes from it).
+pub fn run_with_progress<T: Send, E>(
+    work: impl FnOnce(&dyn Progress) -> Result<T> + Send,
+    mut on_event: impl FnMut(Option<ProgressEvent>) -> std::result::Result<(), E>,
+) -> std::result::Result<T, TrainStop<E>> {
+    let (events, rx) = mpsc::channel();
+    let progress = ChannelProgress { events, stop: AtomicBool::new(false) };
+    let mut stopped: Option<E> = None;
+    let outcome = std::thread::scope(|scope| {
+        let progress = &progress;
+        let worker = scope.spawn(move || catch_unwind(AssertUnwindSafe(|| work(progress))));
+        let mut deliver = |event: Option<ProgressEvent>, stopped: &mut Option<E>| {
+            if stopped.is_none() {
+                if let Err(e) = on_event(event) {
+                    *stopped = Some(e);
+                    progress.stop.store(true, Ordering::SeqCst);
+                }
+            }
+        };
+        loop {
+            match rx.recv_timeout(PROGRESS_TICK) {
+                Ok(event) => deliver(Some(event), &mut stopped),
+                Err(_) if worker.is_finished() => break,
+                Err(_) => deliver(None, &mut stopped),
+            }
+        }
+        // What the work reported just before it ended.
+        while let Ok(event) = rx.try_recv() {
+            deliver(Some(event), &mut stopped);
+        }
+        worker.join().expect("the worker's panics are caught")
+    });
+    match (outcome, stopped) {
+        (_, Some(e)) => Err(TrainStop::Stopped(e)),
+        (Ok(Ok(v)), None) => Ok(v),
+        (Ok(Err(e)), None) => Err(TrainStop::Lab(e)),
+        (Err(payload), None) => resume_unwind(payload),
     }
 }
 
@@ -219,6 +328,71 @@ mod tests {
         let s = train_spec("cppo-pid", 2, Some(5), vec!["gamma=0.9".into()], TrainFiles::default()).unwrap();
         assert_eq!((s.preset, s.seed, s.episodes), (Preset::CppoPid, 2, Some(5)));
         assert_eq!(s.start, StartFiles::default());
+    }
+
+    /// Progress from worker threads reaches the caller's thread in order per thread; a failing
+    /// callback stops the work at its next progress call and comes back as `Stopped`.
+    #[test]
+    fn progress_from_worker_threads_reaches_the_caller_which_may_stop_the_work() {
+        use rayon::prelude::*;
+        let caller = std::thread::current().id();
+        let mut seen = Vec::new();
+        let done = run_with_progress(
+            |p| {
+                p.start(40);
+                (0..40).into_par_iter().for_each(|_| p.advance(1));
+                p.message("half");
+                p.finish();
+                Ok(7)
+            },
+            |e| {
+                assert_eq!(std::thread::current().id(), caller);
+                seen.extend(e);
+                Ok::<(), ()>(())
+            },
+        );
+        assert!(matches!(done, Ok(7)));
+        assert_eq!(seen.first(), Some(&ProgressEvent::Start(40)));
+        assert_eq!(seen.iter().filter(|e| **e == ProgressEvent::Advance(1)).count(), 40);
+        assert_eq!(&seen[41..], [ProgressEvent::Message("half".into()), ProgressEvent::Finish]);
+
+        let reached = AtomicBool::new(false);
+        let mut calls = 0;
+        let stopped = run_with_progress(
+            |p| {
+                for i in 0..1000 {
+                    p.set_position(i);
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                reached.store(true, Ordering::SeqCst);
+                Ok(())
+            },
+            |e| {
+                calls += 1;
+                match e {
+                    Some(ProgressEvent::Position(3)) => Err("stop"),
+                    _ => Ok(()),
+                }
+            },
+        );
+        assert!(matches!(stopped, Err(TrainStop::Stopped("stop"))));
+        assert!(!reached.load(Ordering::SeqCst), "the work ran on after the stop");
+        assert!(calls >= 4);
+
+        // A failure of the work itself, and the ticks while nothing is reported.
+        let mut ticks = 0;
+        let failed = run_with_progress(
+            |_| -> Result<()> {
+                std::thread::sleep(PROGRESS_TICK * 3);
+                Err(LabError::invalid("no"))
+            },
+            |e| {
+                ticks += usize::from(e.is_none());
+                Ok::<(), ()>(())
+            },
+        );
+        assert!(matches!(failed, Err(TrainStop::Lab(e)) if e.chain() == "no"));
+        assert!(ticks >= 1);
     }
 
     /// A tiny run from scratch: 48-step episodes, a small network.

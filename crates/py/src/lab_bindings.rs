@@ -1,14 +1,16 @@
 //! The experiment pipeline in `safeswim._native` (feature `extension-module`): `train`,
-//! `evaluate`, `eval_env_seed` and the `Policy` class, thin over [`crate::lab`] and
+//! `evaluate`, `reproduce`, `eval_env_seed` and the `Policy` class, thin over [`crate::lab`] and
 //! [`safeswim_lab`]. Training and evaluation run with the GIL released; the GIL is taken back
-//! after every episode to check for signals (Ctrl-C) and to call the progress callback.
+//! after every episode to check for signals (Ctrl-C) and to call the progress callback; a
+//! reproduction runs on a thread of its own while this one checks for signals and calls back.
 
 use crate::error::lab_py_err;
-use crate::lab::{run_session, train_spec, TrainFiles, TrainStop, TrainedPolicy};
+use crate::lab::{run_session, run_with_progress, train_spec, ProgressEvent, TrainFiles, TrainStop, TrainedPolicy};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use safeswim_core::{JointPair, OBS_DIM};
+use safeswim_lab::reproduce::{ProfileChoice, ReproduceOptions};
 use safeswim_lab::train::{Session, TrainPlan};
 use safeswim_learn::log::EpisodeLog;
 use std::path::PathBuf;
@@ -75,6 +77,79 @@ fn train(
     });
     match outcome {
         Ok(()) => Ok(session.dir().root().to_path_buf()),
+        Err(TrainStop::Lab(e)) => Err(lab_py_err(e)),
+        Err(TrainStop::Stopped(e)) => Err(e),
+    }
+}
+
+/// Runs (or resumes) the paper's reproduction (see `safeswim.reproduce`); returns its directory.
+/// `progress` gets a dict per progress event of the stages: `event` (`start`, `length`,
+/// `advance`, `position`, `message`, `finish`), and the phase's `position`, `length` and
+/// `message` after it.
+#[pyfunction]
+#[pyo3(signature = (profile="paper", profile_file=None, out=None, threads=0, params=None, progress=None))]
+fn reproduce(
+    py: Python<'_>,
+    profile: &str,
+    profile_file: Option<PathBuf>,
+    out: Option<PathBuf>,
+    threads: usize,
+    params: Option<PathBuf>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<PathBuf> {
+    let options = ReproduceOptions {
+        profile: match profile_file {
+            Some(f) => ProfileChoice::File(f),
+            None => ProfileChoice::Named(profile.to_string()),
+        },
+        out,
+        threads,
+        params,
+    };
+    let (mut position, mut length, mut message) = (0u64, 0u64, String::new());
+    let outcome = py.detach(|| {
+        run_with_progress(
+            |p| safeswim_lab::reproduce::reproduce(&options, p),
+            |event| {
+                Python::attach(|py| {
+                    py.check_signals()?;
+                    let (Some(f), Some(event)) = (&progress, event) else { return Ok(()) };
+                    let name = match event {
+                        ProgressEvent::Start(n) => {
+                            (position, length) = (0, n);
+                            "start"
+                        }
+                        ProgressEvent::Length(n) => {
+                            length = n;
+                            "length"
+                        }
+                        ProgressEvent::Advance(n) => {
+                            position += n;
+                            "advance"
+                        }
+                        ProgressEvent::Position(n) => {
+                            position = n;
+                            "position"
+                        }
+                        ProgressEvent::Message(m) => {
+                            message = m;
+                            "message"
+                        }
+                        ProgressEvent::Finish => "finish",
+                    };
+                    let d = PyDict::new(py);
+                    d.set_item("event", name)?;
+                    d.set_item("position", position)?;
+                    d.set_item("length", length)?;
+                    d.set_item("message", &message)?;
+                    f.call1(py, (d,))?;
+                    Ok::<(), PyErr>(())
+                })
+            },
+        )
+    });
+    match outcome {
+        Ok(done) => Ok(done.root),
         Err(TrainStop::Lab(e)) => Err(lab_py_err(e)),
         Err(TrainStop::Stopped(e)) => Err(e),
     }
@@ -199,6 +274,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPolicy>()?;
     m.add_function(wrap_pyfunction!(train, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(reproduce, m)?)?;
     m.add_function(wrap_pyfunction!(eval_env_seed, m)?)?;
     let defaults = safeswim_lab::train::StartFiles::default();
     m.add("DEFAULT_DEMOS", defaults.demos.to_string_lossy().into_owned())?;

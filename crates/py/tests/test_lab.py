@@ -293,3 +293,24 @@ def test_overrides_as_a_mapping_are_the_key_value_strings(tmp_path, inputs, py_r
     assert (run / "config.toml").read_bytes() == (py_run / "config.toml").read_bytes()
     with pytest.raises(TypeError, match="KEY=VALUE"):
         safeswim.train(sets="gamma=0.9", demos=inputs.demos, out=tmp_path / "x")
+
+
+def test_reproduce_refuses_unknown_profiles_and_stops_when_asked(tmp_path):
+    with pytest.raises(ValueError) as e:
+        safeswim.reproduce("fast", out=tmp_path / "r")
+    assert "unknown profile" in str(e.value) and "\n" not in str(e.value)
+    with pytest.raises(FileNotFoundError, match="missing.toml"):
+        safeswim.reproduce(tmp_path / "missing.toml", out=tmp_path / "r")
+    assert not (tmp_path / "r").exists()
+
+    # The first progress report stops it (as Ctrl-C would); what it wrote stays for a rerun.
+    events = []
+
+    def stop(d):
+        events.append(d)
+        raise InterruptedError("stop here")
+
+    with pytest.raises(InterruptedError, match="stop here"):
+        safeswim.reproduce("quick", out=tmp_path / "r", threads=1, progress=stop)
+    assert len(events) == 1 and set(events[0]) == {"event", "position", "length", "message"}
+    assert (tmp_path / "r" / "profile.toml").is_file() and not (tmp_path / "r" / "report.md").exists()

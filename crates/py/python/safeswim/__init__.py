@@ -13,7 +13,8 @@ Importing the package registers with Gymnasium:
 The experiment pipeline of the ``safeswim`` binary, on the same library (:mod:`safeswim.lab`):
 :func:`train` writes a run directory as ``safeswim train`` does, :func:`evaluate` its
 ``eval.json`` as ``safeswim eval`` does, and :class:`Policy` steps a trained policy one control
-step at a time in the env the run trained in (``Policy.make_env()``).
+step at a time in the env the run trained in (``Policy.make_env()``), and :func:`reproduce`
+runs the paper's reproduction as ``safeswim reproduce`` does.
 
 The per-step cost is causal: the cycle length ``H`` comes from the recent joint commands and Fz
 (``info["cycle_steps"]``), while the trainer of the Rust side detects ``H`` once over the whole
@@ -27,7 +28,7 @@ import gymnasium as _gym
 
 from . import _native
 from .envs import QuadrupedSwimEnv, SafetyToGymnasium, TowingTankEnv, TowingTankSafeEnv, episode_cost
-from .lab import PRESETS, Policy, eval_env_seed, evaluate, train
+from .lab import PRESETS, Policy, eval_env_seed, evaluate, reproduce, train
 
 __version__ = _native.__version__
 __all__ = [
@@ -39,6 +40,7 @@ __all__ = [
     "ENV_IDS",
     "train",
     "evaluate",
+    "reproduce",
     "eval_env_seed",
     "Policy",
     "PRESETS",

@@ -104,6 +104,16 @@ def train(
 ) -> Path:
     """Trains (or resumes) a run; returns its directory."""
 
+def reproduce(
+    profile: str = "paper",
+    profile_file: Optional[str] = None,
+    out: Optional[str] = None,
+    threads: int = 0,
+    params: Optional[str] = None,
+    progress: Optional[Callable[[Dict[str, Any]], Any]] = None,
+) -> Path:
+    """Runs (or resumes) the paper's reproduction; returns its directory."""
+
 def evaluate(run_dir: str, rollouts: int = 3, seed: int = 0) -> str:
     """Evaluates a run, writes its eval.json; returns the report as JSON text."""
 

@@ -8,7 +8,8 @@ is the run ``safeswim train`` makes from the same inputs, file for file (wall-ti
 - :func:`train` (``safeswim train``) writes a run directory and returns its path;
 - :func:`evaluate` (``safeswim eval``) rolls the mean action out and writes ``eval.json``;
 - :class:`Policy` loads a run's policy and steps it one control step at a time in the env the
-  run trained in (:meth:`Policy.make_env`), the action ``safeswim eval`` takes.
+  run trained in (:meth:`Policy.make_env`), the action ``safeswim eval`` takes;
+- :func:`reproduce` (``safeswim reproduce``) runs every experiment of the paper with its report.
 
 Failures raise ``ValueError`` (a refused argument, setting or malformed file),
 ``FileNotFoundError`` and the other ``OSError`` kinds (files), or ``RuntimeError`` (the
@@ -124,6 +125,53 @@ def train(
         _path(out),
         _path(resume),
         int(threads),
+        progress,
+    )
+    return pathlib.Path(root)
+
+
+def reproduce(
+    profile: Union[str, "os.PathLike[str]"] = "paper",
+    *,
+    out: Optional[PathLike] = None,
+    threads: int = 0,
+    params: Optional[PathLike] = None,
+    progress: Optional[Callable[[Dict[str, Any]], Any]] = None,
+) -> pathlib.Path:
+    """Runs every experiment of the paper in simulation, with its report, as
+    ``safeswim reproduce`` does; returns the output directory (``report.md``, ``report.html``,
+    the runs, figures and tables).
+
+    Running it again into the same directory skips what is done and resumes what is not (a
+    training run from its last checkpoint), so a stopped reproduction loses at most the
+    episodes in progress.
+
+    Args:
+        profile: ``"paper"`` (the paper's protocol: 5000 BF gaits, 8 methods × 3 seeds × 400
+            episodes, ...), ``"rigorous"`` (the same with 10 seeds per method) or ``"quick"``
+            (every stage in a few minutes); or the path of a profile file of the same shape as
+            ``crates/lab/profiles/paper.toml`` (an ``os.PathLike``, or a string ending in
+            ``.toml``).
+        out: output directory; ``runs/reproduce/<profile>`` when ``None``. A directory holding
+            a reproduction of another profile is refused.
+        threads: worker threads for the search and the training runs (0: one per core).
+        params: simulator parameter file for every stage (e.g. ``safeswim calibrate``'s
+            ``calibrated.toml``); the embedded default when ``None``.
+        progress: called with a dict per progress report of the stages: ``event``
+            (``"start"``, ``"length"``, ``"advance"``, ``"position"``, ``"message"``,
+            ``"finish"``) and the current phase's ``position``, ``length`` and ``message``. It
+            may be called often (once per gait in the search), always from the calling thread.
+
+    Ctrl-C (or an exception of ``progress``) stops the reproduction at its next progress
+    report and propagates; what it wrote stays, and the next call resumes from it.
+    """
+    as_file = isinstance(profile, os.PathLike) or str(profile).endswith(".toml")
+    root = _native.reproduce(
+        "paper" if as_file else str(profile),
+        os.fspath(profile) if as_file else None,
+        _path(out),
+        int(threads),
+        _path(params),
         progress,
     )
     return pathlib.Path(root)
