@@ -8,6 +8,7 @@
 //!   callback runs, so a stopped run resumes from it;
 //! - [`run_with_progress`]: a long stage (the paper's reproduction) on a thread of its own, its
 //!   [`Progress`] calls handed to the caller's thread, which may stop it (Ctrl-C in Python);
+//!   [`release_own_leases`] then frees the runs it was training for a rerun in the same process;
 //! - [`TrainedPolicy`]: a run's policy in inference mode (the mean action, clipped to
 //!   `[-1, 1]` as [`safeswim_learn::eval::inference_episode`] clips it), the parameters of the
 //!   env it trained in, and its episode-level cost model, the one `eval` judges a rollout by.
@@ -15,7 +16,10 @@
 use safeswim_core::{JointPair, JointState, Observation, Wrench, ACT_DIM, OBS_DIM};
 use safeswim_lab::error::{Context, LabError, Result};
 use safeswim_lab::progress::Progress;
+use safeswim_lab::reproduce::profile::Profile;
+use safeswim_lab::reproduce::{ProfileChoice, ReproduceOptions};
 use safeswim_lab::run_dir::{RunDir, RunInfo};
+use safeswim_lab::sweep::state;
 use safeswim_lab::train::{Session, StartFiles, TrainSpec};
 use safeswim_learn::config::PpoConfig;
 use safeswim_learn::log::EpisodeLog;
@@ -217,6 +221,50 @@ pub fn run_with_progress<T: Send, E>(
     }
 }
 
+/// Where the reproduction `options` describes writes: its `out`, else
+/// `runs/reproduce/<profile name>` (as [`safeswim_lab::reproduce::reproduce`] chooses).
+pub fn reproduce_root(options: &ReproduceOptions) -> Result<PathBuf> {
+    if let Some(out) = &options.out {
+        return Ok(out.clone());
+    }
+    let profile = match &options.profile {
+        ProfileChoice::Named(name) => Profile::named(name)?,
+        ProfileChoice::File(f) => Profile::load(f)?,
+    };
+    Ok(PathBuf::from("runs/reproduce").join(profile.name))
+}
+
+/// Removes the leases (`sweep_task.json`) that this process left on the training runs under
+/// `root`, and returns how many. A run stopped by unwinding out of its progress call never
+/// releases its lease, and a lease of a live process looks like a task still training: a rerun
+/// from the same process (Python's, after Ctrl-C) would skip those runs for two minutes
+/// ([`safeswim_lab::sweep::state::STALE_AFTER`]). Without the lease the run is *interrupted*,
+/// and the rerun resumes it from its checkpoint, as after a killed process. Call it only once
+/// this process trains nothing under `root` any more.
+pub fn release_own_leases(root: &Path) -> usize {
+    fn walk(dir: &Path, depth: usize, me: &(u32, String), released: &mut usize) {
+        if let Some(lease) = state::read_lease(dir) {
+            if lease.state == state::LeaseState::Running
+                && (lease.pid, &lease.host) == (me.0, &me.1)
+                && std::fs::remove_file(dir.join(state::LEASE)).is_ok()
+            {
+                *released += 1;
+            }
+        }
+        if depth == 0 {
+            return;
+        }
+        for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+            if entry.file_type().is_ok_and(|t| t.is_dir()) {
+                walk(&entry.path(), depth - 1, me, released);
+            }
+        }
+    }
+    let mut released = 0;
+    walk(root, 3, &(std::process::id(), state::host_name()), &mut released);
+    released
+}
+
 /// The observation whose [`Observation::to_array`] is `a` (the channels of
 /// [`safeswim_core::OBS_CHANNELS`]; the wrench's unobserved `fy`, `mx`, `mz` are zero, which
 /// nothing downstream of the array reads).
@@ -393,6 +441,38 @@ mod tests {
         );
         assert!(matches!(failed, Err(TrainStop::Lab(e)) if e.chain() == "no"));
         assert!(ticks >= 1);
+    }
+
+    #[test]
+    fn only_this_process_running_leases_are_released() {
+        let tmp = tempfile::tempdir().unwrap();
+        let lease = |dir: &str, pid: u32, failed: bool| {
+            let d = tmp.path().join("train").join(dir);
+            std::fs::create_dir_all(&d).unwrap();
+            let l = state::Lease {
+                state: if failed { state::LeaseState::Failed } else { state::LeaseState::Running },
+                host: state::host_name(),
+                pid,
+                token: 1,
+                via: "local".into(),
+                started: 0.0,
+                heartbeat: state::unix_now(),
+                error: None,
+            };
+            std::fs::write(d.join(state::LEASE), serde_json::to_string(&l).unwrap()).unwrap();
+            d
+        };
+        let me = std::process::id();
+        let (mine, failed, other) = (lease("a-s0", me, false), lease("b-s0", me, true), lease("c-s0", 1, false));
+        assert!(matches!(state::status(&mine, state::STALE_AFTER), state::Status::Running { .. }));
+        assert_eq!(release_own_leases(tmp.path()), 1);
+        assert!(matches!(state::status(&mine, state::STALE_AFTER), state::Status::Pending));
+        assert!(failed.join(state::LEASE).exists() && other.join(state::LEASE).exists());
+        let named =
+            ReproduceOptions { profile: ProfileChoice::Named("quick".into()), out: None, threads: 0, params: None };
+        assert_eq!(reproduce_root(&named).unwrap(), Path::new("runs/reproduce/quick"));
+        let out = ReproduceOptions { out: Some("x".into()), ..named };
+        assert_eq!(reproduce_root(&out).unwrap(), Path::new("x"));
     }
 
     /// A tiny run from scratch: 48-step episodes, a small network.

@@ -5,7 +5,10 @@
 //! reproduction runs on a thread of its own while this one checks for signals and calls back.
 
 use crate::error::lab_py_err;
-use crate::lab::{run_session, run_with_progress, train_spec, ProgressEvent, TrainFiles, TrainStop, TrainedPolicy};
+use crate::lab::{
+    release_own_leases, reproduce_root, run_session, run_with_progress, train_spec, ProgressEvent, TrainFiles,
+    TrainStop, TrainedPolicy,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -151,7 +154,13 @@ fn reproduce(
     match outcome {
         Ok(done) => Ok(done.root),
         Err(TrainStop::Lab(e)) => Err(lab_py_err(e)),
-        Err(TrainStop::Stopped(e)) => Err(e),
+        Err(TrainStop::Stopped(e)) => {
+            // The runs it was training resume at the next call, not in two minutes.
+            if let Ok(root) = reproduce_root(&options) {
+                release_own_leases(&root);
+            }
+            Err(e)
+        }
     }
 }
 

@@ -314,3 +314,20 @@ def test_reproduce_refuses_unknown_profiles_and_stops_when_asked(tmp_path):
         safeswim.reproduce("quick", out=tmp_path / "r", threads=1, progress=stop)
     assert len(events) == 1 and set(events[0]) == {"event", "position", "length", "message"}
     assert (tmp_path / "r" / "profile.toml").is_file() and not (tmp_path / "r" / "report.md").exists()
+
+
+def test_a_reproduction_stopped_by_ctrl_c_in_training_leaves_its_runs_resumable(tmp_path):
+    out, sent = tmp_path / "quick", []
+
+    def interrupt_in_training(d):
+        if d["event"] == "advance" and d["message"].startswith("episodes of") and not sent:
+            sent.append(d["position"])
+            threading.Thread(target=os.kill, args=(os.getpid(), signal.SIGINT)).start()
+
+    with pytest.raises(KeyboardInterrupt):
+        safeswim.reproduce("quick", out=out, threads=1, progress=interrupt_in_training)
+    assert sent and not (out / "report.md").exists()
+    assert any(out.glob("train/*/checkpoint.ckpt"))
+    # The runs it was training hold no lease of this (live) process: a rerun now resumes them
+    # instead of waiting two minutes for the leases to go stale.
+    assert list(out.glob("train/*/sweep_task.json")) == []
