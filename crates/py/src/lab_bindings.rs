@@ -288,5 +288,6 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let defaults = safeswim_lab::train::StartFiles::default();
     m.add("DEFAULT_DEMOS", defaults.demos.to_string_lossy().into_owned())?;
     m.add("DEFAULT_IL", defaults.il.to_string_lossy().into_owned())?;
+    m.add("PRESETS", safeswim_learn::preset::Preset::ALL.map(|p| p.name()).to_vec())?;
     Ok(())
 }

@@ -117,10 +117,7 @@ pub fn run_task<'a>(sweep: &'a Sweep, index: usize, threads: usize, via: Option<
         (None, Ok(job)) => format!("slurm {job}"),
         (None, Err(_)) => "task".to_string(),
     };
-    let threads = match threads {
-        0 => std::thread::available_parallelism().map_or(1, |n| n.get()).min(3),
-        n => n,
-    };
+    // 0 (one per core, up to 3) is resolved where the session sets its threads.
     tracing::info!(index, id = %v.id, dir = %v.dir.display(), "training {}", v.label());
     train_variant(sweep, v, &via, threads, || {})?;
     match state::status(&v.dir, STALE_AFTER) {

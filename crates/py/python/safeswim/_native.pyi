@@ -86,6 +86,7 @@ def episode_cost(
 # The experiment pipeline (safeswim-lab); see safeswim.lab for the documented wrappers.
 
 DEFAULT_DEMOS: str
+PRESETS: List[str]
 DEFAULT_IL: str
 
 def train(

@@ -34,17 +34,8 @@ PathLike = Union[str, "os.PathLike[str]"]
 DEFAULT_DEMOS: str = _native.DEFAULT_DEMOS
 #: Where ``safeswim imitate`` writes the imitation model (relative to the working directory).
 DEFAULT_IL: str = _native.DEFAULT_IL
-#: The presets, in the paper's order.
-PRESETS = (
-    "ppo",
-    "ppo-penalty",
-    "cppo-pid",
-    "cppo-pid-h",
-    "acppo-pid",
-    "acppo-pid-no-cycle",
-    "acppo-pid-no-asym",
-    "acppo-pid-no-il",
-)
+#: The presets, in the paper's order (the learner's own list).
+PRESETS: tuple = tuple(_native.PRESETS)
 
 
 def _path(p: Optional[PathLike]) -> Optional[str]:
