@@ -92,13 +92,24 @@ pub(crate) fn check_joint_map(key: &str, map: JointMap, limits: safeswim_core::I
     Ok(())
 }
 
+/// Checks a bus's baud rate under `key`: one the X series' Baud Rate (8) register can select
+/// (9 600 … 4 500 000 bps); a servo at any other rate never hears the host.
+pub(crate) fn check_baud(key: &str, baud: u32) -> Result<(), ConfigError> {
+    if crate::dxl::control_table::baud_register_value(baud).is_some() {
+        return Ok(());
+    }
+    let allowed: Vec<String> = crate::dxl::control_table::BAUD_RATES.iter().map(u32::to_string).collect();
+    Err(invalid(key, format!("{baud} is not a Dynamixel X-series baud rate; use one of {}", allowed.join(", "))))
+}
+
 /// `[bus]`: the Dynamixel bus.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BusConfig {
     /// Serial device, e.g. `/dev/ttyUSB0` (U2D2) or the emulator's pseudo-terminal.
     pub port: String,
-    /// Baud rate (default 1 000 000; the X-series factory default is 57 600).
+    /// Baud rate (default 1 000 000; the X-series factory default is 57 600): one of the X
+    /// series' 9 600, 57 600, 115 200, 1 000 000, 2 000 000, 3 000 000, 4 000 000, 4 500 000.
     #[serde(default = "default_baud")]
     pub baud: u32,
     /// Time to wait for one status packet (ms, default 20).
@@ -474,6 +485,7 @@ impl RigConfig {
         for (key, j, lim) in [("bus.hip", b.hip, self.limits.hip), ("bus.knee", b.knee, self.limits.knee)] {
             check_joint_map(key, j, lim)?;
         }
+        check_baud("bus.baud", b.baud)?;
         if b.timeout_ms == 0 {
             return Err(invalid("bus.timeout_ms", "must be at least 1"));
         }

@@ -367,9 +367,77 @@ impl<L: SerialLink> DynamixelBus<L> {
         self.check_error(id, err)
     }
 
-    /// Reads one register of one servo.
+    /// Reads one register (at most 8 bytes) of one servo.
     pub fn read(&mut self, id: u8, reg: Register) -> Result<[u8; 8], DxlError> {
+        if reg.width > 8 {
+            return Err(DxlError::Malformed("a read wider than 8 bytes needs read_block"));
+        }
         self.read_raw(id, reg, true)
+    }
+
+    /// Reads a block of any width (one register or several adjacent ones) from one servo.
+    pub fn read_block(&mut self, id: u8, reg: Register) -> Result<Vec<u8>, DxlError> {
+        let mut out = vec![0u8; reg.width as usize];
+        self.params.clear();
+        self.params.extend_from_slice(&reg.address.to_le_bytes());
+        self.params.extend_from_slice(&reg.width.to_le_bytes());
+        let err = self.transact(id, instruction::READ, &mut out)?;
+        self.check_error(id, err)?;
+        Ok(out)
+    }
+
+    /// One Bulk Read (instruction 0x92): block `reads[k].1` from servo `reads[k].0`, each servo
+    /// answering after the one before it, as in a Sync Read; returns the blocks in that order.
+    /// A corrupt or missing answer retries the whole read; a servo's error is returned after
+    /// every answer arrived.
+    pub fn bulk_read(&mut self, reads: &[(u8, Register)]) -> Result<Vec<Vec<u8>>, DxlError> {
+        let mut attempt = 0;
+        'retry: loop {
+            self.params.clear();
+            for (id, reg) in reads {
+                self.params.push(*id);
+                self.params.extend_from_slice(&reg.address.to_le_bytes());
+                self.params.extend_from_slice(&reg.width.to_le_bytes());
+            }
+            self.send(BROADCAST_ID, instruction::BULK_READ)?;
+            let mut answers = Vec::with_capacity(reads.len());
+            for &(id, reg) in reads {
+                let mut block = vec![0u8; reg.width as usize];
+                match self.receive(id, &mut block) {
+                    Ok(err) => answers.push((id, err, block)),
+                    Err(e) if Self::retryable(&e) && attempt < self.retries => {
+                        self.count(&e);
+                        self.stats.retries += 1;
+                        attempt += 1;
+                        continue 'retry;
+                    }
+                    Err(e) => {
+                        self.count(&e);
+                        return Err(e);
+                    }
+                }
+            }
+            self.stats.transactions += 1;
+            for (id, err, _) in &answers {
+                self.check_error(*id, *err)?;
+            }
+            return Ok(answers.into_iter().map(|(_, _, b)| b).collect());
+        }
+    }
+
+    /// One Bulk Write (instruction 0x93): `writes[k].2` at address `writes[k].1` of servo
+    /// `writes[k].0`, each its own register and length. No servo answers a Bulk Write.
+    pub fn bulk_write(&mut self, writes: &[(u8, u16, &[u8])]) -> Result<(), DxlError> {
+        self.params.clear();
+        for (id, address, data) in writes {
+            self.params.push(*id);
+            self.params.extend_from_slice(&address.to_le_bytes());
+            self.params.extend_from_slice(&(data.len() as u16).to_le_bytes());
+            self.params.extend_from_slice(data);
+        }
+        self.send(BROADCAST_ID, instruction::BULK_WRITE)?;
+        self.stats.transactions += 1;
+        Ok(())
     }
 
     /// Pings one servo; returns its model number and firmware version.

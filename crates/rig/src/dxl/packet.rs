@@ -33,12 +33,36 @@ pub mod instruction {
     pub const SYNC_READ: u8 = 0x82;
     /// Sync Write: the same block to several servos, no answer.
     pub const SYNC_WRITE: u8 = 0x83;
+    /// Bulk Read: a block of its own from each listed servo, each answering in turn.
+    pub const BULK_READ: u8 = 0x92;
+    /// Bulk Write: a block of its own to each listed servo, no answer.
+    pub const BULK_WRITE: u8 = 0x93;
     /// Marks a status (response) packet.
     pub const STATUS: u8 = 0x55;
 }
 
 /// Bit 7 of a status packet's error byte: the servo has a hardware alert (see register 70).
 pub const ERROR_ALERT: u8 = 0x80;
+
+/// The result codes in the low 7 bits of a status packet's error byte (Protocol 2.0 e-Manual,
+/// "Status Packet", Error).
+pub mod result {
+    /// The instruction could not be processed.
+    pub const RESULT_FAIL: u8 = 0x01;
+    /// Undefined instruction, or Action without Reg Write.
+    pub const INSTRUCTION: u8 = 0x02;
+    /// The packet's CRC did not match.
+    pub const CRC: u8 = 0x03;
+    /// The value is outside the register's own range.
+    pub const DATA_RANGE: u8 = 0x04;
+    /// The data is shorter (or longer) than the registers it addresses.
+    pub const DATA_LENGTH: u8 = 0x05;
+    /// The value is outside a limit another register sets (e.g. Goal Position beyond the
+    /// position limits).
+    pub const DATA_LIMIT: u8 = 0x06;
+    /// A read-only or undefined address, or the EEPROM area while Torque Enable is 1.
+    pub const ACCESS: u8 = 0x07;
+}
 
 /// Appends one packet to `out`: header, `id`, length, then `inst` and the concatenation of
 /// `parts`, stuffed, then the CRC. `out` is cleared first; reuse it to avoid allocation.
@@ -341,6 +365,34 @@ mod tests {
             [
                 0xFF, 0xFF, 0xFD, 0x00, 0xFE, 0x11, 0x00, 0x83, 0x74, 0x00, 0x04, 0x00, 0x01, 0x96, 0x00, 0x00, 0x00,
                 0x02, 0xAA, 0x00, 0x00, 0x00, 0x82, 0x87
+            ]
+        );
+    }
+
+    /// Protocol 2.0 e-Manual, Bulk Read example: 2 bytes of Present Input Voltage (144) from ID
+    /// 1 and 1 byte of Present Temperature (146) from ID 2.
+    #[test]
+    fn bulk_read_is_byte_exact() {
+        let params = [0x01, 0x90, 0x00, 0x02, 0x00, 0x02, 0x92, 0x00, 0x01, 0x00];
+        assert_eq!(
+            packet(BROADCAST_ID, instruction::BULK_READ, &params),
+            [
+                0xFF, 0xFF, 0xFD, 0x00, 0xFE, 0x0D, 0x00, 0x92, 0x01, 0x90, 0x00, 0x02, 0x00, 0x02, 0x92, 0x00, 0x01,
+                0x00, 0x1A, 0x05
+            ]
+        );
+    }
+
+    /// Protocol 2.0 e-Manual, Bulk Write example: Max Voltage Limit (32) = 160 to ID 1 and
+    /// Temperature Limit (31) = 80 to ID 2.
+    #[test]
+    fn bulk_write_is_byte_exact() {
+        let params = [0x01, 0x20, 0x00, 0x02, 0x00, 0xA0, 0x00, 0x02, 0x1F, 0x00, 0x01, 0x00, 0x50];
+        assert_eq!(
+            packet(BROADCAST_ID, instruction::BULK_WRITE, &params),
+            [
+                0xFF, 0xFF, 0xFD, 0x00, 0xFE, 0x10, 0x00, 0x93, 0x01, 0x20, 0x00, 0x02, 0x00, 0xA0, 0x00, 0x02, 0x1F,
+                0x00, 0x01, 0x00, 0x50, 0xB7, 0x68
             ]
         );
     }

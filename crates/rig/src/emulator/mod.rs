@@ -30,9 +30,10 @@ pub use safeswim_core::plant::{Plant, RobotPlant};
 /// Faults to inject, switchable at run time. Zero / false means healthy.
 #[derive(Debug, Default)]
 pub struct Faults {
-    /// Drop one RDT record in N.
+    /// Drop one RDT record in N, at random (a fixed seed of its own, independent of the swap).
     pub rdt_drop_one_in: AtomicU32,
-    /// Hold back one RDT record in N and send it after the next one (reordering).
+    /// Hold back one sent RDT record in N, at random (a fixed seed of its own), and send it after
+    /// the next one (reordering).
     pub rdt_swap_one_in: AtomicU32,
     /// Readings become NaN: the sensor flags them in the status word (counts 0).
     pub rdt_nan: AtomicBool,
@@ -119,7 +120,8 @@ impl std::fmt::Debug for Emulator {
 }
 
 impl Emulator {
-    /// Starts the emulators for the servos and sensor of `cfg` over `plant`. The sensor's
+    /// Starts the emulators for the servos and sensor of `cfg` over `plant`. The servos listen
+    /// at `bus.baud` and read `bus.motor.supply_voltage` as their input voltage. The sensor's
     /// calibration is the config's (or 10⁶ counts per unit when it has none; the calibration
     /// page serves it either way).
     pub fn start(cfg: &RigConfig, plant: Box<dyn Plant>, faults: Arc<Faults>) -> Result<Emulator, RigError> {
@@ -128,7 +130,13 @@ impl Emulator {
         let shared = Arc::new(Mutex::new(Shared::limb(joints)));
         let calibration =
             cfg.sensor.calibration.unwrap_or(Calibration { counts_per_force: 1e6, counts_per_torque: 1e6 });
-        let bus = servo_bus::BusEmulator::open(vec![cfg.bus.hip, cfg.bus.knee], shared.clone(), faults.clone())?;
+        let bus = servo_bus::BusEmulator::open(
+            vec![cfg.bus.hip, cfg.bus.knee],
+            cfg.bus.baud,
+            cfg.bus.motor.supply_voltage,
+            shared.clone(),
+            faults.clone(),
+        )?;
         let pty_path = bus.path().to_path_buf();
         let sensor = ft_sensor::SensorEmulator::bind(
             &cfg.sensor.address,

@@ -12,7 +12,8 @@
 //!   (`rm -f`), which also puts the body back at the start. [`RobotEmulator::rig_config`] fills
 //!   in both hooks.
 //!
-//! All eight servos are served on one pty: a rig file with several buses is emulated as one bus.
+//! All eight servos are served on one pty: a rig file with several buses is emulated as one bus,
+//! at the first bus's baud rate (each bus's rate must be an X-series one).
 
 use super::servo_bus::BusEmulator;
 use super::{Faults, Shared};
@@ -91,7 +92,18 @@ impl RobotEmulator {
         let limbs = plant.limbs();
         let present: Vec<ServoReading> = slots.iter().map(|s| ServoReading::of_limb(&limbs[s.limb], s.joint)).collect();
         let shared = Arc::new(Mutex::new(Shared { goals: present.iter().map(|r| r.angle).collect(), present }));
-        let bus = BusEmulator::open(slots.iter().map(|s| s.map).collect(), shared.clone(), faults.clone())?;
+        for b in &cfg.bus {
+            crate::config::check_baud(&format!("bus.{}.baud", b.name), b.baud)?;
+        }
+        // One pty carries every servo, so all listen at the rate of the rig file written for it
+        // (the first bus's); the XM430-W350's recommended supply is 12.0 V.
+        let bus = BusEmulator::open(
+            slots.iter().map(|s| s.map).collect(),
+            cfg.bus[0].baud,
+            12.0,
+            shared.clone(),
+            faults.clone(),
+        )?;
         let pty_path = bus.path().to_path_buf();
         let tracker_to = tracker_target(cfg.tracker.as_ref())?;
         let sender = PoseSender::new(tracker_to).map_err(|e| RigError::Io(format!("emulated tracker: {e}")))?;
