@@ -20,7 +20,9 @@
 //!   Limit in position control mode, Goal Velocity beyond ±Velocity Limit, Goal Current beyond
 //!   ±Current Limit, Goal PWM beyond ±PWM Limit) → Data Limit Error (0x06);
 //! - torque on while a hardware error is latched, or a goal while the bus watchdog has tripped
-//!   → Access Error.
+//!   → Access Error (the e-Manual's Bus Watchdog example answers the latter with a Data Range
+//!   Error while calling the goals read-only; the emulator keeps the Access Error the rig's
+//!   tests and driver expect).
 //!
 //! **What the stored values do.** The plant is a position-controlled joint, so the servo drives
 //! its goal only with the torque on, in a position mode (3, 4 or 5) and with the watchdog not
