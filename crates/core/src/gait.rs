@@ -78,7 +78,13 @@ pub enum GaitError {
         /// The key as written.
         key: String,
     },
-    /// A key of the text form appears twice.
+    /// The values-only form has neither four nor six values.
+    #[error("a gait of values alone takes four (A_H,A_K,f,phi) or six (…,offset_hip,offset_knee), got {count}")]
+    Positional {
+        /// How many values were given.
+        count: usize,
+    },
+    /// A parameter appeared twice in the text form.
     #[error("gait parameter {key} given twice")]
     DuplicateKey {
         /// The key.
@@ -211,13 +217,17 @@ impl fmt::Display for SinusoidalGait {
 }
 
 /// Parses comma-separated `key=value` pairs: all six [`GAIT_PARAMETERS`] exactly once, in any
-/// order, whitespace ignored. A value is a number (`0.6`, `1e-1`) or a multiple of π:
-/// `[c][*]pi[/d]` (`pi`, `-pi/2`, `5pi/4`, `2*pi/3`, `0.25pi`; `π` works too), or `number/d`.
-/// The parsed gait is validated.
+/// order, whitespace ignored; or the values alone in [`GAIT_PARAMETERS`] order, four of them
+/// (`A_H,A_K,f,phi`, both offsets then [`DEFAULT_OFFSET`]) or all six. A value is a number
+/// (`0.6`, `1e-1`) or a multiple of π: `[c][*]pi[/d]` (`pi`, `-pi/2`, `5pi/4`, `2*pi/3`,
+/// `0.25pi`; `π` works too), or `number/d`. The parsed gait is validated.
 impl FromStr for SinusoidalGait {
     type Err = GaitError;
 
     fn from_str(s: &str) -> Result<Self, GaitError> {
+        if !s.contains('=') {
+            return positional(s);
+        }
         let mut values: [Option<f64>; 6] = [None; 6];
         for pair in s.split(',').filter(|p| !p.trim().is_empty()) {
             let (key, text) = pair.split_once('=').ok_or_else(|| GaitError::NotAPair { pair: pair.trim().into() })?;
@@ -245,6 +255,26 @@ impl FromStr for SinusoidalGait {
         gait.validate()?;
         Ok(gait)
     }
+}
+
+/// The joint offset of the four-value form: the middle of the paper's offset range
+/// [π/4, 5π/4] ([`GaitSpace::paper`]), a swing about the horizontal.
+pub const DEFAULT_OFFSET: f64 = 3.0 * PI / 4.0;
+
+/// The values-only form of [`SinusoidalGait`]'s `FromStr`.
+fn positional(s: &str) -> Result<SinusoidalGait, GaitError> {
+    let texts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if texts.len() != 4 && texts.len() != 6 {
+        return Err(GaitError::Positional { count: texts.len() });
+    }
+    let mut a = [DEFAULT_OFFSET; 6];
+    for (i, text) in texts.iter().enumerate() {
+        let key = GAIT_PARAMETERS[i];
+        a[i] = parse_value(text).map_err(|reason| GaitError::BadValue { key, value: (*text).into(), reason })?;
+    }
+    let gait = SinusoidalGait::from_array(a);
+    gait.validate()?;
+    Ok(gait)
 }
 
 /// A number or a multiple of π, see [`SinusoidalGait`]'s `FromStr`.
@@ -394,6 +424,18 @@ mod tests {
 
     fn example() -> SinusoidalGait {
         SinusoidalGait::from_array([0.9, 0.6, 0.5, 2.2, 1.6, 2.8])
+    }
+
+    #[test]
+    fn the_values_alone_parse_in_parameter_order() {
+        let four: SinusoidalGait = "0.7, 0.5, 0.45, 1.57".parse().unwrap();
+        assert_eq!(four.to_array(), [0.7, 0.5, 0.45, 1.57, 3.0 * PI / 4.0, 3.0 * PI / 4.0]);
+        let six: SinusoidalGait = "0.9,0.6,0.5,2.2,1.6,2.8".parse().unwrap();
+        assert_eq!(six, example());
+        assert_eq!("pi/3,pi/4,0.6,pi,pi/4,pi".parse::<SinusoidalGait>().unwrap(), SinusoidalGait::strong_thrust());
+        assert!(matches!("0.7,0.5,0.45".parse::<SinusoidalGait>(), Err(GaitError::Positional { count: 3 })));
+        assert!(matches!("0.7,0.5,x,1".parse::<SinusoidalGait>(), Err(GaitError::BadValue { key: "freq_hz", .. })));
+        assert!(matches!("0.7,0.5,0,1".parse::<SinusoidalGait>(), Err(GaitError::NonPositiveFrequency { .. })));
     }
 
     #[test]

@@ -51,6 +51,7 @@ pub mod primitive;
 pub mod randomize;
 pub mod spectrum;
 pub mod stats;
+pub mod toml_text;
 pub mod wrench;
 
 pub use env::{

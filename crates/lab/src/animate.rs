@@ -47,12 +47,9 @@ fn check(a: &AnimateOptions) -> Result<()> {
     if a.run.is_none() && a.gait.is_none() {
         bail!("give a run directory (--run) or a gait (--gait)");
     }
-    if !(a.cycles.is_finite() && a.cycles > 0.0 && a.cycles <= 20.0) {
-        bail!("--cycles must be in (0, 20], got {}", a.cycles);
-    }
-    if !(a.fps.is_finite() && a.fps > 0.0) {
-        bail!("--fps must be a positive number, got {}", a.fps);
-    }
+    crate::bounds::real("--cycles", a.cycles, 0.0, 20.0, true)?;
+    // The control rate bounds it further once the parameters are read.
+    crate::bounds::real("--fps", a.fps, 0.0, 1000.0, true)?;
     for (name, v) in [("--width", a.width), ("--height", a.height)] {
         if !(64..=4096).contains(&v) {
             bail!("{name} must be between 64 and 4096 px, got {v}");
@@ -82,7 +79,7 @@ fn gait_and_params(a: &AnimateOptions) -> Result<(GaitPrimitive, TowingTankParam
 /// How many control steps apart the frames are at `fps` frames per second.
 fn stride(control_hz: f64, fps: f64) -> Result<usize> {
     if fps > control_hz {
-        bail!("--fps {fps} is above the control rate ({control_hz} Hz): there are no frames in between");
+        bail!("--fps {fps:?} is above the control rate ({control_hz} Hz): there are no frames in between");
     }
     Ok((control_hz / fps).round().max(1.0) as usize)
 }

@@ -5,6 +5,7 @@
 //! baseline; among the top gaits, the lowest-lift subset becomes the demonstration set for
 //! imitation learning.
 
+use crate::bounds;
 use crate::error::{bail, Context, Result};
 use crate::inputs::load_params;
 use crate::output::{ensure_dir, num, write_csv, write_json};
@@ -114,18 +115,21 @@ fn spread(mut xs: Vec<f64>) -> Spread {
     Spread { min: xs[0], median, max: xs[n - 1] }
 }
 
-fn check(args: &BfSearchOptions) -> Result<()> {
-    if args.samples == 0 {
-        bail!("--samples must be at least 1");
+/// The most gaits one search draws (the paper draws over five thousand).
+pub const MAX_SAMPLES: u64 = 1_000_000;
+
+/// Checks `args` before anything is simulated or written: each count and duration in its range,
+/// `demos ≤ top ≤ samples`.
+pub fn check(args: &BfSearchOptions) -> Result<()> {
+    bounds::count_usize("--samples", args.samples, 1..=MAX_SAMPLES)?;
+    bounds::duration("--seconds", args.seconds)?;
+    bounds::threads("--threads", args.threads)?;
+    // The demonstrations are the lowest-lift of the top gaits, which are some of the samples.
+    if args.top == 0 || args.top > args.samples {
+        bail!("--top must be between 1 and --samples ({}), got {}", args.samples, args.top);
     }
-    if !(args.seconds.is_finite() && args.seconds > 0.0) {
-        bail!("--seconds must be a positive number, got {}", args.seconds);
-    }
-    if args.top == 0 || args.demos == 0 {
-        bail!("--top and --demos must be at least 1");
-    }
-    if args.demos > args.top {
-        bail!("--demos ({}) cannot exceed --top ({})", args.demos, args.top);
+    if args.demos == 0 || args.demos > args.top {
+        bail!("--demos must be between 1 and --top ({}), got {}", args.top, args.demos);
     }
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! `safeswim calibrate`: fit the towing-tank simulator to recorded episodes.
 
+use crate::bounds;
 use crate::error::{bail, Context, Result};
 use crate::inputs::load_params;
 use crate::output::{ensure_dir, write_json};
@@ -49,9 +50,10 @@ pub struct Fitted {
 /// Fits the simulator to the logs of `opts` and writes `fit_report.{json,md,html}` and
 /// `fit_traces.svg`; the fit's stages go to `progress`.
 pub fn fit(opts: &CalibrateOptions, progress: &dyn Progress) -> Result<Fitted> {
-    if !(opts.warmup.is_finite() && opts.warmup >= 0.0) {
-        bail!("--warmup must be a non-negative number of seconds, got {}", opts.warmup);
-    }
+    bounds::count_usize("--holdout", opts.holdout, 0..=1000)?;
+    bounds::count_usize("--max-evals", opts.max_evals, 1..=1_000_000)?;
+    bounds::count_usize("--bootstrap", opts.bootstrap, 0..=100_000)?;
+    bounds::duration_or_zero("--warmup", opts.warmup)?;
     let base = load_params(opts.params.as_deref())?;
     let episodes = read_episodes(&opts.logs)?;
     let cfg = CalibrationConfig {

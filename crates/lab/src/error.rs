@@ -74,22 +74,48 @@ impl LabError {
         }
     }
 
-    /// The message with every cause after it, `: `-separated (what `anyhow` prints for `{:#}`).
+    /// The message with every cause after it on one line: see [`one_line`].
     pub fn chain(&self) -> String {
-        let mut text = self.to_string();
-        let mut cause = StdError::source(self);
-        while let Some(c) = cause {
-            text.push_str(": ");
-            text.push_str(&c.to_string());
-            cause = c.source();
-        }
-        text
+        one_line(self)
     }
 
     /// This error with `context` in front.
     pub fn context(self, context: impl Display) -> Self {
         LabError::Context { context: context.to_string(), source: Box::new(self) }
     }
+}
+
+/// `error` and its causes as one line, `: `-separated like `anyhow`'s `{:#}`, for a person to
+/// read once: a cause whose text its outer message already ends with is not repeated (an error
+/// that prints its source *and* returns it from `source()`), and line breaks inside a message
+/// become spaces.
+pub fn one_line(error: &(dyn StdError + 'static)) -> String {
+    let mut text = String::new();
+    let mut cause = Some(error);
+    while let Some(c) = cause {
+        let message = c.to_string().split_whitespace().collect::<Vec<_>>().join(" ");
+        if !message.is_empty() && !text.ends_with(&message) {
+            if !text.is_empty() {
+                text.push_str(": ");
+            }
+            text.push_str(&message);
+        }
+        cause = c.source();
+    }
+    text
+}
+
+/// The first [`ErrorKind`] in the causes of `error` (any error type, such as `anyhow`'s chain
+/// of a front end), or `None` when no cause is a [`LabError`].
+pub fn kind_of(error: &(dyn StdError + 'static)) -> Option<ErrorKind> {
+    let mut cause = Some(error);
+    while let Some(c) = cause {
+        if let Some(e) = c.downcast_ref::<LabError>() {
+            return Some(e.kind());
+        }
+        cause = c.source();
+    }
+    None
 }
 
 /// The lab's result type.
@@ -149,13 +175,48 @@ macro_rules! file_under {
     };
 }
 
-file_under!(Format: serde_json::Error, toml::de::Error, toml::ser::Error, csv::Error, std::num::ParseFloatError,
+file_under!(Format: safeswim_core::toml_text::TomlError, serde_json::Error, toml::de::Error, toml::ser::Error, csv::Error, std::num::ParseFloatError,
     std::num::ParseIntError, safeswim_rig::config::ConfigError, csv::IntoInnerError<csv::Writer<Vec<u8>>>);
 file_under!(Device: safeswim_rig::RigError, ureq::Error);
-file_under!(Engine: safeswim_learn::LearnError, safeswim_core::env::EnvError, safeswim_core::overrides::OverrideError,
+file_under!(Engine: safeswim_core::env::EnvError,
     safeswim_core::randomize::RandomizeError, safeswim_core::stats::StatsError, safeswim_core::gait::GaitError,
-    safeswim_core::demo::DemoError, safeswim_core::primitive::PrimitiveError, safeswim_sim::params::ParamsError,
+    safeswim_core::demo::DemoError, safeswim_core::primitive::PrimitiveError,
     safeswim_sim::quadruped::QuadError, safeswim_sim::calibrate::CalibrationError, safeswim_sim::PlantError, rayon::ThreadPoolBuildError);
+
+/// A `--set` that names no setting or is not `KEY=VALUE` is the user's input refused.
+impl From<safeswim_core::overrides::OverrideError> for LabError {
+    fn from(e: safeswim_core::overrides::OverrideError) -> Self {
+        LabError::Invalid(e.to_string())
+    }
+}
+
+/// A learner failure by what it is about: a setting out of range is refused input, a
+/// configuration, checkpoint or demonstration file that does not read is input data, the rest
+/// is the engine's.
+impl From<safeswim_learn::LearnError> for LabError {
+    fn from(e: safeswim_learn::LearnError) -> Self {
+        use safeswim_learn::LearnError as L;
+        match e {
+            L::InvalidConfig { .. } => LabError::Invalid(e.to_string()),
+            L::ConfigToml(_) | L::Checkpoint { .. } | L::Demonstrations(_) | L::Io { .. } => {
+                LabError::Format(Box::new(e))
+            }
+            _ => LabError::Engine(Box::new(e)),
+        }
+    }
+}
+
+/// A parameter file that does not read is input data; a value outside its physical range is a
+/// refused setting.
+impl From<safeswim_sim::params::ParamsError> for LabError {
+    fn from(e: safeswim_sim::params::ParamsError) -> Self {
+        use safeswim_sim::params::ParamsError as P;
+        match e {
+            P::Invalid { .. } => LabError::Invalid(e.to_string()),
+            _ => LabError::Format(Box::new(e)),
+        }
+    }
+}
 
 #[cfg(test)]
 mod tests {
@@ -172,6 +233,22 @@ mod tests {
             .collect();
         assert_eq!(chain, ["loading the run", "reading a.toml", "gone"]);
         assert_eq!(e.chain(), "loading the run: reading a.toml: gone");
+        assert_eq!(kind_of(&e), Some(ErrorKind::Io));
+    }
+
+    /// An error that prints its source and also returns it, as `#[error("…: {source}")]` with a
+    /// `source` field does.
+    #[derive(Debug, thiserror::Error)]
+    #[error("cannot read a.toml: {source}")]
+    struct Repeats {
+        source: std::io::Error,
+    }
+
+    #[test]
+    fn one_line_says_each_cause_once_on_one_line() {
+        let gone = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file (os error 2)");
+        let e = LabError::Engine(Box::new(Repeats { source: gone })).context("loading\n  the run");
+        assert_eq!(one_line(&e), "loading the run: cannot read a.toml: No such file (os error 2)");
         assert_eq!(None::<u8>.context("no value").unwrap_err().kind(), ErrorKind::Invalid);
     }
 }

@@ -19,9 +19,7 @@ pub fn evaluate_run(
     seed: u64,
     rig: Option<&Path>,
 ) -> Result<(RunInfo, PpoConfig, EvalReport)> {
-    if rollouts == 0 {
-        crate::error::bail!("--rollouts must be at least 1");
-    }
+    crate::bounds::count_usize("--rollouts", rollouts, 1..=crate::bounds::MAX_REPEATS)?;
     let dir = RunDir::at(run_dir);
     let info = dir.read_info()?;
     let cfg = dir.read_config()?;

@@ -1,6 +1,6 @@
 //! What `imitate`, `train` and `eval` share: configs, demonstrations and the environment.
 
-use crate::error::{Context, Result};
+use crate::error::{Context, LabError, Result};
 use safeswim_core::demo::DemonstrationSet;
 use safeswim_core::overrides;
 use safeswim_core::JointPair;
@@ -8,14 +8,21 @@ use safeswim_learn::config::PpoConfig;
 use safeswim_sim::{TowingTank, TowingTankParams};
 use std::path::Path;
 
+/// Reads and checks a learner configuration file. A parse error names the file, line and key
+/// itself; any other refusal gets the file as context.
+pub fn read_config_file(path: &Path) -> Result<PpoConfig> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading config {}", path.display()))?;
+    PpoConfig::parse(&text, &path.display().to_string()).map_err(|e| match e {
+        safeswim_learn::LearnError::ConfigToml(_) => e.into(),
+        other => LabError::from(other).context(format!("in {}", path.display())),
+    })
+}
+
 /// The learner configuration: a TOML file or the defaults, then `--set` overrides.
 pub fn load_config(path: Option<&Path>, sets: &[String]) -> Result<PpoConfig> {
     let base = match path {
         None => PpoConfig::default(),
-        Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("reading config {}", p.display()))?;
-            PpoConfig::from_toml(&text).with_context(|| format!("malformed config {}", p.display()))?
-        }
+        Some(p) => read_config_file(p)?,
     };
     let cfg = apply_sets(&base, sets)?;
     cfg.validate().context("invalid learner configuration")?;

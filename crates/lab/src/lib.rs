@@ -31,6 +31,7 @@ pub mod tensorboard;
 
 pub mod animate;
 pub mod bf_search;
+pub mod bounds;
 pub mod calibrate;
 pub mod eval;
 pub mod imitate;

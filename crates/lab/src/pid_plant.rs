@@ -71,9 +71,9 @@ fn run_dir_name(lambda: f64, seed: impl std::fmt::Display) -> String {
 /// `OUT/plant.json` and returns it. `progress` counts the episodes trained.
 pub fn measure(args: &PidPlantOptions, progress: &dyn Progress) -> Result<PlantReport> {
     let preset = args.preset;
-    if args.episodes < 16 {
-        bail!("--episodes: at least 16 per run (got {})", args.episodes);
-    }
+    // Fewer episodes leave too short a record for the step response's fit.
+    crate::bounds::count("--episodes", args.episodes, 16..=safeswim_learn::config::MAX_EPISODES)?;
+    crate::bounds::threads("--threads", args.threads)?;
     let &[lo, hi] = args.lambdas.as_slice() else {
         bail!("--lambdas takes exactly two values, λ_lo,λ_hi (got {})", args.lambdas.len());
     };

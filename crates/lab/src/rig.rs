@@ -1,5 +1,6 @@
 //! `safeswim rig`: check the devices of a rig, run the emulators, measure the loop.
 
+use crate::bounds;
 use crate::error::{bail, Context, Result};
 use crate::inputs::load_params;
 use crate::rig_env::{load_rig, open_rig};
@@ -13,6 +14,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::Duration;
+
+/// The rarest fault a `--…-one-in` option injects: one in a million.
+pub const MAX_ONE_IN: u32 = 1_000_000;
 
 /// What `safeswim rig emulate` emulates and how.
 #[derive(Debug, Clone)]
@@ -75,6 +79,12 @@ impl TankEmulation {
     /// Starts the emulators `o` describes, driven by the towing-tank simulator, and writes the
     /// filled-in rig file when asked to.
     pub fn start(o: &EmulateOptions) -> Result<Self> {
+        for (option, n) in
+            [("--drop-one-in", o.drop_one_in), ("--swap-one-in", o.swap_one_in), ("--corrupt-one-in", o.corrupt_one_in)]
+        {
+            bounds::count(option, n, 0..=u64::from(MAX_ONE_IN))?;
+        }
+        bounds::duration_or_zero("--seconds", o.seconds)?;
         let cfg = load_rig(&o.config)?;
         let params = load_params(o.params.as_deref())?;
         let faults = Arc::new(Faults::default());
@@ -133,6 +143,9 @@ impl RobotEmulation {
     /// Starts the robot emulator `o` describes, driven by the quadruped simulator, and writes the
     /// filled-in rig file.
     pub fn start(o: &EmulateRobotOptions) -> Result<Self> {
+        // A motion-capture system streams at tens to hundreds of hertz.
+        bounds::real("--tracker-hz", o.tracker_hz, 0.0, 1000.0, true)?;
+        bounds::duration_or_zero("--seconds", o.seconds)?;
         let cfg = QuadRigConfig::load(&o.config)?;
         let limb = load_params(o.params.as_deref())?;
         let body = crate::swim::load_quad_params(o.quad_params.as_deref())?;
@@ -229,6 +242,9 @@ impl Bench {
 /// Runs a paddling sinusoid on the rig for the steps of `o` and returns what the loop counted.
 pub fn bench(o: &BenchOptions) -> Result<Bench> {
     let cfg = load_rig(&o.rig)?;
+    // The duration limit, in this rig's control steps.
+    let most = (bounds::max_seconds()? * cfg.control.rate_hz).floor().max(1.0) as u64;
+    bounds::count_usize("--steps", o.steps, 1..=most)?;
     let mut env = open_rig(&cfg, 0.5, cfg.control.reset, None)?;
     let rate = cfg.control.rate_hz;
     let mut done = 0;

@@ -124,9 +124,7 @@ impl RunDir {
 
     /// Reads the resolved learner configuration.
     pub fn read_config(&self) -> Result<PpoConfig> {
-        let p = self.config();
-        let text = std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
-        PpoConfig::from_toml(&text).with_context(|| format!("malformed {}", p.display()))
+        crate::learning::read_config_file(&self.config())
     }
 
     /// Reads the first `episodes` rows of `progress.csv`, whose columns must be the ones this

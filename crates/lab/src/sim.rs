@@ -128,9 +128,7 @@ fn figure(rec: &GaitRecord) -> Vec<Panel> {
 /// Runs the gait of `o` on the towing tank and writes `timeseries.csv`, `timeseries.svg` and
 /// `metrics.json` into `o.out`.
 pub fn run(o: &SimOptions) -> Result<SimSummary> {
-    if !(o.seconds.is_finite() && o.seconds > 0.0) {
-        bail!("--seconds must be a positive number, got {}", o.seconds);
-    }
+    crate::bounds::duration("--seconds", o.seconds)?;
     let params = load_params(o.params.as_deref())?;
     let gait = resolve_gait(&o.gait)?;
     let rate = params.timing.control_rate_hz as f64;

@@ -91,6 +91,7 @@ impl TrainSpec {
         let mut base = load_config(self.config.as_deref(), &[])?;
         base.seed = self.seed;
         if let Some(n) = self.episodes {
+            crate::bounds::count("--episodes", n, 1..=safeswim_learn::config::MAX_EPISODES)?;
             base.episodes = n;
         }
         let cfg = crate::learning::apply_sets(&self.preset.apply(base), &self.sets)?;
@@ -169,13 +170,16 @@ impl Session {
     }
 
     /// Threads for each PPO update (0: one per core, up to 3); results do not depend on it.
-    pub fn set_threads(&mut self, threads: usize) {
+    /// Refuses more than [`crate::bounds::MAX_THREADS`].
+    pub fn set_threads(&mut self, threads: usize) -> Result<()> {
+        crate::bounds::threads("--threads", threads)?;
         let threads = match threads {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()).min(3),
             n => n,
         };
         self.trainer.set_update_threads(threads);
         tracing::debug!(engine = self.trainer.update_engine(), threads, "PPO updates");
+        Ok(())
     }
 
     /// The run's directory.

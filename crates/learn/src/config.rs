@@ -309,10 +309,18 @@ fn check(ok: bool, field: &'static str, reason: &str) -> Result<()> {
     }
 }
 
+/// The most episodes a run trains for: a million updates, ten thousand times the paper's run.
+pub const MAX_EPISODES: u64 = 1_000_000;
+
 impl PpoConfig {
     /// Parses a TOML document; omitted fields take their defaults, unknown ones are errors.
     pub fn from_toml(text: &str) -> Result<Self> {
-        let cfg: PpoConfig = toml::from_str(text).map_err(|e| LearnError::ConfigParse(e.to_string()))?;
+        Self::parse(text, "text")
+    }
+
+    /// [`Self::from_toml`] for the text of the file `origin`, which errors name.
+    pub fn parse(text: &str, origin: &str) -> Result<Self> {
+        let cfg: PpoConfig = safeswim_core::toml_text::parse(text, origin).map_err(LearnError::ConfigToml)?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -343,7 +351,7 @@ impl PpoConfig {
     /// Checks ranges and consistency; the error names the field.
     pub fn validate(&self) -> Result<()> {
         let unit = |x: f64| (0.0..=1.0).contains(&x);
-        check(self.episodes > 0, "episodes", "must be ≥ 1")?;
+        check((1..=MAX_EPISODES).contains(&self.episodes), "episodes", "must be between 1 and 1 000 000")?;
         self.randomize.validate().map_err(|e| invalid("randomize", e.to_string()))?;
         check(self.cost_limit.is_finite() && self.cost_limit >= 0.0, "cost_limit", "must be finite and ≥ 0")?;
         check(self.penalty_coef.is_finite() && self.penalty_coef >= 0.0, "penalty_coef", "must be ≥ 0")?;

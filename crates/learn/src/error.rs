@@ -19,8 +19,11 @@ pub enum LearnError {
         /// What is wrong with it.
         reason: String,
     },
-    /// A TOML config could not be parsed.
-    #[error("cannot parse config: {0}")]
+    /// A TOML config could not be parsed (the error names the file, line and key).
+    #[error("malformed config {0}")]
+    ConfigToml(safeswim_core::toml_text::TomlError),
+    /// A config or checkpoint header could not be serialised.
+    #[error("cannot serialise config: {0}")]
     ConfigParse(String),
     /// The environment failed to reset or step.
     #[error("environment error at episode {episode}, step {step}: {source}")]

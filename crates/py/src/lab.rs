@@ -506,7 +506,7 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let straight = tmp.path().join("straight");
         let mut s = Session::start(&plan(&straight, 3)).unwrap();
-        s.set_threads(1);
+        s.set_threads(1).unwrap();
         run_session::<()>(&mut s, |_| Ok(())).unwrap();
 
         let stopped = tmp.path().join("stopped");

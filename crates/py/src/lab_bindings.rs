@@ -65,7 +65,7 @@ fn train(
         }
     }
     .map_err(lab_py_err)?;
-    session.set_threads(threads);
+    session.set_threads(threads).map_err(lab_py_err)?;
     let total = session.episodes();
     let outcome = py.detach(|| {
         run_session(&mut session, |log| {

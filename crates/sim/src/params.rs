@@ -35,14 +35,10 @@ pub enum ParamsError {
         /// The I/O error.
         source: std::io::Error,
     },
-    /// The TOML did not parse into the parameter structure.
-    #[error("malformed parameter file {origin}: {message}")]
-    Parse {
-        /// File name or "embedded default".
-        origin: String,
-        /// What the parser said (line, key).
-        message: String,
-    },
+    /// The TOML did not parse into the parameter structure (the error names the file, line
+    /// and key).
+    #[error("malformed parameter file {0}")]
+    Parse(safeswim_core::toml_text::TomlError),
     /// The file is of another version.
     #[error("parameter file version {found} is not supported (this build reads version {expected})")]
     Version {
@@ -319,8 +315,7 @@ pub(crate) fn parse_toml<T: DeserializeOwned>(
     origin: &str,
     validate: impl FnOnce(&T) -> Result<(), ParamsError>,
 ) -> Result<T, ParamsError> {
-    let p: T =
-        toml::from_str(text).map_err(|e| ParamsError::Parse { origin: origin.to_string(), message: e.to_string() })?;
+    let p: T = safeswim_core::toml_text::parse(text, origin).map_err(ParamsError::Parse)?;
     validate(&p)?;
     Ok(p)
 }

@@ -13,24 +13,24 @@ pub struct AnimateArgs {
     /// the run's own simulator parameters (`--params` is ignored).
     #[arg(long, value_name = "RUN_DIR", conflicts_with = "gait")]
     pub run: Option<PathBuf>,
-    /// A gait primitive file, or a sinusoid (`A_H,A_K,f,phi[,offset_hip,offset_knee]` or its
-    /// JSON file).
+    /// A gait primitive file, or a sinusoid: its file, `A_H,A_K,f,phi[,offset_hip,offset_knee]`
+    /// (offsets 3pi/4 when left out) or `amp_hip=…,amp_knee=…,…` as `sim --gait` takes it.
     #[arg(long)]
     pub gait: Option<String>,
     /// Swim it on the quadruped (diagonal pairs half a cycle apart) instead of the towing tank.
     #[arg(long)]
     pub quadruped: bool,
-    /// Gait cycles to play.
+    /// Gait cycles to play: more than 0, at most 20.
     #[arg(long, default_value_t = 2.0)]
     pub cycles: f64,
-    /// Frames per second of the animation (at most the control rate).
+    /// Frames per second of the animation: more than 0, at most the control rate.
     #[arg(long, default_value_t = 10.0)]
     pub fps: f64,
-    /// Width of each picture (px).
+    /// Width of each picture (px), 64 to 4096.
     #[arg(long, default_value_t = 480)]
     pub width: u32,
-    /// Height of the picture (px; the quadruped's two views, stacked, take the heights that fit
-    /// the tank at this width).
+    /// Height of the picture (px, 64 to 4096; the quadruped's two views, stacked, take the
+    /// heights that fit the tank at this width).
     #[arg(long, default_value_t = 320)]
     pub height: u32,
     #[command(flatten)]

@@ -30,19 +30,21 @@ impl From<LiftArg> for LiftMetric {
 /// Options of `safeswim bf-search`.
 #[derive(Debug, Args)]
 pub struct BfSearchArgs {
-    /// Number of gaits drawn by Latin Hypercube Sampling (the paper: over five thousand).
+    /// Number of gaits drawn by Latin Hypercube Sampling (the paper: over five thousand); 1 to
+    /// 1 000 000.
     #[arg(long, default_value_t = 5000)]
     pub samples: usize,
-    /// Simulated duration of each gait (s).
+    /// Simulated duration of each gait (s): more than 0, at most a day (86 400 s; the environment variable SAFESWIM_MAX_SECONDS sets the limit).
     #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
     pub seconds: f64,
     /// Seed of the sampling; gait i also gets sensor-noise seed `seed + i`.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// How many of the highest-thrust gaits are candidates for the demonstration set.
+    /// How many of the highest-thrust gaits are candidates for the demonstration set; 1 to
+    /// `--samples`.
     #[arg(long, default_value_t = 50)]
     pub top: usize,
-    /// How many of those candidates, lowest lift first, are kept as demonstrations.
+    /// How many of those candidates, lowest lift first, are kept as demonstrations; 1 to `--top`.
     #[arg(long, default_value_t = 10)]
     pub demos: usize,
     /// The lift statistic that ranks the candidates.
@@ -54,7 +56,7 @@ pub struct BfSearchArgs {
     /// instead of simulating them (each gait is one carriage run; `--seconds` is cut to the tank).
     #[arg(long, value_name = "FILE")]
     pub rig: Option<PathBuf>,
-    /// Worker threads (0 = one per core).
+    /// Worker threads (0 = one per core), at most 1024.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
     /// Output directory (created if missing).

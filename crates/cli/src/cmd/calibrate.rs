@@ -29,16 +29,16 @@ pub struct CalibrateArgs {
     #[arg(long, value_delimiter = ',')]
     pub fit: Vec<String>,
     /// Hold out every k-th episode for validation (0: none; the fit is then checked on its own
-    /// training episodes).
+    /// training episodes); 0 to 1000.
     #[arg(long, default_value_t = 5)]
     pub holdout: usize,
-    /// Replays of the training set CMA-ES may spend.
+    /// Replays of the training set CMA-ES may spend; 1 to 1 000 000.
     #[arg(long, default_value_t = 1000)]
     pub max_evals: usize,
-    /// Bootstrap resamples of the training episodes for the 95 % intervals.
+    /// Bootstrap resamples of the training episodes for the 95 % intervals; 0 (none) to 100 000.
     #[arg(long, default_value_t = 200)]
     pub bootstrap: usize,
-    /// Seconds at the start of each episode left out while the replay settles.
+    /// Seconds at the start of each episode left out while the replay settles; 0 to a day.
     #[arg(long, default_value_t = 1.0)]
     pub warmup: f64,
     /// Seed of CMA-ES and the bootstrap.

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 pub struct EvalArgs {
     /// Run directory written by `safeswim train`.
     pub run_dir: PathBuf,
-    /// Evaluation rollouts.
+    /// Evaluation rollouts; 1 to 1 000 000.
     #[arg(long, default_value_t = 3)]
     pub rollouts: usize,
     /// Seed of the evaluation episodes' sensor noise (independent of the training seeds).

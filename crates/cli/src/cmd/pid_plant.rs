@@ -23,8 +23,8 @@ pub struct PidPlantArgs {
     /// to the plant"), so three seeds do not pin the fit down.
     #[arg(long, value_delimiter = ',', default_values_t = vec![0, 1, 2, 3, 4, 5, 6, 7, 8, 9])]
     pub seeds: Vec<u64>,
-    /// Episodes per run.
-    #[arg(long, default_value_t = 400, value_parser = clap::value_parser!(u64).range(16..=100_000))]
+    /// Episodes per run; 16 (the fit's shortest record) to 1 000 000.
+    #[arg(long, default_value_t = 400)]
     pub episodes: u64,
     /// More learner overrides (`--set` syntax) for every run, after the fixed λ.
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -35,7 +35,7 @@ pub struct PidPlantArgs {
     /// Output directory (runs and `plant.json`).
     #[arg(long, default_value = "runs/pid-plant")]
     pub out: PathBuf,
-    /// Worker threads (0 = one per core).
+    /// Worker threads (0 = one per core), at most 1024.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
     /// Hide progress bars.

@@ -11,7 +11,8 @@ pub struct RecordGaitArgs {
     /// Run directory of `safeswim train` whose policy is recorded.
     #[arg(required_unless_present = "gait", conflicts_with = "gait")]
     pub run_dir: Option<PathBuf>,
-    /// Record a sinusoid instead: a gait file (e.g. `bf_gait.json`) or an inline list.
+    /// Record a sinusoid instead: a gait file (e.g. `bf_gait.json`) or an inline gait as `sim
+    /// --gait` takes it.
     #[arg(long)]
     pub gait: Option<String>,
     /// Seed of the recording episode's sensor noise.

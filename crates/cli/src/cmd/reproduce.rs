@@ -23,7 +23,7 @@ pub struct ReproduceArgs {
     /// directory skips what is done and resumes what is not.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Worker threads for the search and the training runs (0 = one per core).
+    /// Worker threads for the search and the training runs (0 = one per core), at most 1024.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
     /// Simulator parameter file (e.g. the `calibrated.toml` of `safeswim calibrate`) for every

@@ -36,7 +36,8 @@ enum RigCommand {
         /// Rig configuration (TOML).
         #[arg(long)]
         rig: PathBuf,
-        /// Control steps to run (episodes of the rig's length follow one another).
+        /// Control steps to run (episodes of the rig's length follow one another): at least 1, at
+        /// most a day of the rig's control steps (SAFESWIM_MAX_SECONDS sets the limit).
         #[arg(long, default_value_t = 400)]
         steps: usize,
         /// Also write the report as JSON here.
@@ -61,16 +62,16 @@ pub struct EmulateArgs {
     // The plant's sensor noise.
     #[command(flatten)]
     seed: SeedArg,
-    /// Fault: drop one RDT record in N.
+    /// Fault: drop one RDT record in N (0: never; at most 1 000 000).
     #[arg(long, default_value_t = 0)]
     drop_one_in: u32,
-    /// Fault: reorder one RDT record in N.
+    /// Fault: reorder one RDT record in N (0: never; at most 1 000 000).
     #[arg(long, default_value_t = 0)]
     swap_one_in: u32,
-    /// Fault: corrupt the CRC of one servo status packet in N.
+    /// Fault: corrupt the CRC of one servo status packet in N (0: never; at most 1 000 000).
     #[arg(long, default_value_t = 0)]
     corrupt_one_in: u32,
-    /// Stop by itself after this many seconds (0: run until Ctrl-C).
+    /// Stop by itself after this many seconds (0: run until Ctrl-C; at most a day).
     #[arg(long, default_value_t = 0.0)]
     seconds: f64,
 }
@@ -111,10 +112,10 @@ pub struct EmulateRobotArgs {
     // The body's start disturbance.
     #[command(flatten)]
     seed: SeedArg,
-    /// Rate of the emulated tracker's pose lines (Hz).
+    /// Rate of the emulated tracker's pose lines (Hz): more than 0, at most 1000.
     #[arg(long, default_value_t = 50.0)]
     tracker_hz: f64,
-    /// Stop by itself after this many seconds (0: run until Ctrl-C).
+    /// Stop by itself after this many seconds (0: run until Ctrl-C; at most a day).
     #[arg(long, default_value_t = 0.0)]
     seconds: f64,
 }

@@ -11,14 +11,15 @@ use std::path::PathBuf;
 #[derive(Debug, Args)]
 pub struct SimArgs {
     /// The gait: a file (JSON/TOML, e.g. the `bf_gait.json` of a search) or an inline list
-    /// `amp_hip=…,amp_knee=…,freq_hz=…,phase=…,offset_hip=…,offset_knee=…` (radians, Hz;
-    /// `pi` expressions such as `pi/3` are accepted).
+    /// `amp_hip=…,amp_knee=…,freq_hz=…,phase=…,offset_hip=…,offset_knee=…`, or the values alone
+    /// in that order, four (`A_H,A_K,f,phi`, both offsets 3pi/4) or six (radians, Hz; `pi`
+    /// expressions such as `pi/3` are accepted).
     #[arg(
         long,
         default_value = "amp_hip=pi/4,amp_knee=pi/6,freq_hz=0.45,phase=pi/2,offset_hip=3pi/4,offset_knee=3pi/4"
     )]
     pub gait: String,
-    /// Simulated duration (s).
+    /// Simulated duration (s): more than 0, at most a day (86 400 s; the environment variable SAFESWIM_MAX_SECONDS sets the limit).
     #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
     pub seconds: f64,
     #[command(flatten)]

@@ -68,7 +68,7 @@ struct RunArgs {
     /// Where the tasks run.
     #[arg(long, value_enum, default_value_t = Backend::Local)]
     backend: Backend,
-    /// Local: concurrent runs (0: one per core).
+    /// Local: concurrent runs (0: one per core), at most 1024.
     #[arg(long, default_value_t = 0)]
     jobs: usize,
     /// Slurm: partition (else the manifest's `[slurm] partition`, else the cluster's default).
@@ -77,10 +77,10 @@ struct RunArgs {
     /// Slurm: time limit per task, e.g. 02:00:00.
     #[arg(long)]
     time: Option<String>,
-    /// Slurm: CPUs per task (the update's networks use up to 3).
+    /// Slurm: CPUs per task (the update's networks use up to 3), 1 to 1024.
     #[arg(long)]
     cpus_per_task: Option<u32>,
-    /// Slurm: at most this many array tasks at once.
+    /// Slurm: at most this many array tasks at once, 1 to 1 000 000.
     #[arg(long)]
     max_parallel: Option<u32>,
     /// Ray: the job server's address (else `[ray] address`, else RAY_API_SERVER_ADDRESS or
@@ -91,13 +91,13 @@ struct RunArgs {
     /// without any, no Authorization header is sent).
     #[arg(long)]
     token_file: Option<PathBuf>,
-    /// Ray: CPUs reserved per task.
+    /// Ray: CPUs reserved per task: more than 0, at most 1024.
     #[arg(long)]
     num_cpus: Option<f64>,
     /// Slurm and Ray: submit and return instead of following the jobs to the end.
     #[arg(long)]
     no_wait: bool,
-    /// Slurm and Ray: seconds between polls of the queue.
+    /// Slurm and Ray: seconds between polls of the queue, 0.1 to 3600.
     #[arg(long, default_value_t = 5.0)]
     poll: f64,
     /// Slurm and Ray: the safeswim binary the jobs run (default: this one).
@@ -121,7 +121,7 @@ struct StatusArgs {
 struct CollectArgs {
     /// The sweep manifest (TOML).
     manifest: PathBuf,
-    /// Evaluation rollouts per run.
+    /// Evaluation rollouts per run; 1 to 1 000 000.
     #[arg(long, default_value_t = 3)]
     rollouts: usize,
     /// Seed of the evaluation episodes.
@@ -153,7 +153,7 @@ struct TaskArgs {
     manifest: PathBuf,
     /// Variant index (`sweep plan` lists them).
     index: usize,
-    /// Threads for each PPO update (0: one per core, up to 3).
+    /// Threads for each PPO update (0: one per core, up to 3), at most 1024.
     #[arg(long, default_value_t = 0)]
     threads: usize,
     /// Who runs this task, for `sweep status` (the backends set it).

@@ -12,13 +12,14 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Args)]
 pub struct SwimArgs {
     /// The gait: a gait primitive (`record-gait`), or a sinusoid (a gait file such as
-    /// `bf_gait.json`, or an inline `amp_hip=…,…` list), which is sampled over one period.
+    /// `bf_gait.json`, or an inline gait as `sim --gait` takes it), which is sampled over one
+    /// period.
     #[arg(long)]
     pub gait: String,
-    /// Free-swimming trials, each from a differently seeded start disturbance.
+    /// Free-swimming trials, each from a differently seeded start disturbance; 1 to 1 000 000.
     #[arg(long, default_value_t = 3)]
     pub trials: usize,
-    /// Duration of each trial (s).
+    /// Duration of each trial (s): more than 0, at most a day (86 400 s; the environment variable SAFESWIM_MAX_SECONDS sets the limit).
     #[arg(long, default_value_t = 6.0, allow_negative_numbers = true)]
     pub seconds: f64,
     /// Seed of trial 0; trial i uses seed + i (simulator only).

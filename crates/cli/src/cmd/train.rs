@@ -17,7 +17,8 @@ pub struct TrainArgs {
     /// Master seed (weights, exploration noise, minibatch order, env noise).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Training episodes (one PPO update each); the config's value (400) when omitted.
+    /// Training episodes (one PPO update each), 1 to 1 000 000; the config's value (400) when
+    /// omitted.
     #[arg(long)]
     pub episodes: Option<u64>,
     /// Learner configuration (TOML); the documented defaults when omitted.
@@ -46,7 +47,7 @@ pub struct TrainArgs {
     pub no_progress: bool,
     /// Threads for each PPO update: the native engine runs the policy, the reward critic and
     /// the cost critics side by side (at most 3 are used). Results are the same for any value.
-    /// 0: one per core, up to 3.
+    /// 0: one per core, up to 3; at most 1024.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
 }
@@ -89,11 +90,13 @@ impl TrainArgs {
 
 /// Runs the command.
 pub fn run(args: &TrainArgs) -> Result<()> {
+    // Before the run directory is made.
+    safeswim_lab::bounds::threads("--threads", args.threads)?;
     let mut s = match &args.resume {
         Some(root) => Session::resume(root, args.rig.as_deref())?,
         None => Session::start(&TrainPlan::resolve(&args.spec())?)?,
     };
-    s.set_threads(args.threads);
+    s.set_threads(args.threads)?;
     tracing::info!("PPO updates on the {} engine", s.update_engine());
     let bar = Bar::new(!args.no_progress, "[{elapsed_precise}] {bar:30} {pos}/{len} episodes {msg}");
     bar.start(s.episodes());

@@ -637,6 +637,7 @@ fn claim_params(l: &Layout, limb: &TowingTankParams, fresh: bool) -> Result<()> 
 /// Runs (or resumes) the reproduction `args` describes; `progress` follows the search and the
 /// training.
 pub fn reproduce(args: &ReproduceOptions, progress: &dyn Progress) -> Result<ReproduceOutcome> {
+    crate::bounds::threads("--threads", args.threads)?;
     let p = resolve_profile(args)?;
     let root = args.out.clone().unwrap_or_else(|| PathBuf::from("runs/reproduce").join(&p.name));
     let limb = crate::inputs::load_params(args.params.as_deref())?;

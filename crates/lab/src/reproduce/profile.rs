@@ -5,6 +5,7 @@
 //! (`--profile-file FILE`); see `crates/lab/profiles/*.toml` for the documented originals.
 
 use crate::error::{bail, Context, Result};
+use safeswim_core::toml_text;
 use safeswim_learn::preset::Preset;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -163,7 +164,12 @@ pub struct SwimStage {
 impl Profile {
     /// Parses and validates a profile.
     pub fn from_toml(text: &str) -> Result<Self> {
-        let p: Profile = toml::from_str(text).context("malformed reproduction profile")?;
+        Self::parse(text, "profile")
+    }
+
+    /// [`Self::from_toml`] for the text of `origin`, which errors name.
+    pub fn parse(text: &str, origin: &str) -> Result<Self> {
+        let p: Profile = toml_text::parse(text, origin).context("malformed reproduction profile")?;
         p.validate()?;
         Ok(p)
     }
@@ -183,7 +189,7 @@ impl Profile {
     /// Reads a profile file.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading profile {}", path.display()))?;
-        Self::from_toml(&text).with_context(|| format!("in {}", path.display()))
+        Self::parse(&text, &path.display().to_string())
     }
 
     /// The presets, parsed.

@@ -52,6 +52,7 @@ fn summary(scores: &[f64]) -> [f64; 4] {
 /// Evaluates every finished variant (reusing an `eval.json` of the same protocol) and
 /// aggregates per setting; writes `collect.{md,csv,json}` into the sweep's folder.
 pub fn collect(sweep: &Sweep, rollouts: usize, seed: u64) -> Result<(Vec<Row>, String)> {
+    crate::bounds::count_usize("--rollouts", rollouts, 1..=crate::bounds::MAX_REPEATS)?;
     let done: Vec<&Variant> = sweep.variants.iter().filter(|v| state::finished(&v.dir)).collect();
     let evals: Vec<(usize, f64, f64, f64)> = done
         .par_iter()

@@ -39,6 +39,7 @@ use crate::error::{bail, Context, Result};
 use crate::inputs::load_params;
 use crate::run_dir::RunDir;
 use crate::train::{Session, StartFiles, TrainPlan, TrainSpec};
+use safeswim_core::toml_text;
 use safeswim_learn::preset::Preset;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -212,12 +213,13 @@ impl Variant {
 
     /// Opens this variant's run: a fresh one, or a resume when its directory holds a checkpoint.
     pub fn open_session(&self, threads: usize) -> Result<Session> {
+        crate::bounds::threads("--threads", threads)?;
         let mut s = if RunDir::at(&self.dir).checkpoint().exists() {
             Session::resume(&self.dir, None)?
         } else {
             Session::start(&TrainPlan::resolve(&self.train_spec()?)?)?
         };
-        s.set_threads(threads);
+        s.set_threads(threads)?;
         Ok(s)
     }
 
@@ -274,8 +276,7 @@ impl Sweep {
     /// Reads, checks and resolves the manifest at `path`.
     pub fn load(path: &Path) -> Result<Sweep> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading manifest {}", path.display()))?;
-        let file: ManifestFile =
-            toml::from_str(&text).with_context(|| format!("malformed manifest {}", path.display()))?;
+        let file: ManifestFile = toml_text::parse(&text, &path.display().to_string()).context("malformed manifest")?;
         let manifest = std::path::absolute(path).with_context(|| format!("resolving {}", path.display()))?;
         Sweep::resolve(file, &manifest).with_context(|| format!("manifest {}", path.display()))
     }

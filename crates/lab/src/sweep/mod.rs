@@ -18,6 +18,7 @@ pub mod slurm;
 pub mod state;
 pub mod task;
 
+use crate::bounds;
 use crate::error::{bail, Context, Result};
 use crate::progress::Progress;
 use manifest::Sweep;
@@ -65,6 +66,25 @@ pub struct RunOptions {
     pub poll: f64,
     /// Slurm and Ray: the binary the jobs run (else this process's).
     pub exe: Option<PathBuf>,
+}
+
+impl RunOptions {
+    /// Checks the options' ranges, before anything is written or submitted.
+    pub fn check(&self) -> Result<()> {
+        bounds::threads("--jobs", self.jobs)?;
+        // Cluster limits: a thousand CPUs per task, a million tasks at once.
+        if let Some(n) = self.cpus_per_task {
+            bounds::count("--cpus-per-task", n, 1..=1024)?;
+        }
+        if let Some(n) = self.max_parallel {
+            bounds::count("--max-parallel", n, 1..=1_000_000)?;
+        }
+        if let Some(x) = self.num_cpus {
+            bounds::real("--num-cpus", x, 0.0, 1024.0, true)?;
+        }
+        // Faster than ten times a second loads the scheduler; slower than hourly loses track.
+        bounds::real("--poll", self.poll, 0.1, 3600.0, false)
+    }
 }
 
 /// What `sweep cancel` stops.
@@ -204,13 +224,14 @@ pub struct Launch {
 /// Loads the manifest, records it, and submits every variant that wants a task to a cluster
 /// backend (the local backend trains them in [`Launch::wait`]).
 pub fn launch(opts: &RunOptions) -> Result<Launch> {
+    opts.check()?;
     let sweep = Sweep::load(&opts.manifest)?;
     sweep.write_record()?;
     let exe = match &opts.exe {
         Some(p) => std::path::absolute(p)?,
         None => std::env::current_exe().context("locating this binary")?,
     };
-    let poll = Duration::from_secs_f64(opts.poll.max(0.1));
+    let poll = Duration::from_secs_f64(opts.poll);
     let todo = wanted(&sweep);
     let (started, work) = match opts.backend {
         Backend::Local if todo.is_empty() => (Started::Nothing, Work::None),
@@ -309,6 +330,13 @@ pub fn check_finished(sweep: &Sweep) -> Result<()> {
 /// Cancels the sweep's queued or running cluster tasks; returns how many.
 pub fn cancel(opts: &CancelOptions) -> Result<usize> {
     let sweep = Sweep::load(&opts.manifest)?;
+    if let Some(i) = opts.indices.iter().find(|&&i| i >= sweep.variants.len()) {
+        bail!(
+            "--index {i}: the manifest has {} variants (0 to {})",
+            sweep.variants.len(),
+            sweep.variants.len().saturating_sub(1)
+        );
+    }
     match opts.backend {
         Backend::Local => bail!("local runs are this machine's processes: stop them with Ctrl-C (they resume)"),
         Backend::Slurm => slurm::cancel(&sweep, &opts.indices),

@@ -108,10 +108,12 @@ pub fn run_local(sweep: &Sweep, pool: &rayon::ThreadPool, progress: &dyn Progres
 /// `sweep task MANIFEST INDEX`: the unit a cluster job runs; `via` names the job (else Slurm's
 /// job id when there is one). Returns the variant, done.
 pub fn run_task<'a>(sweep: &'a Sweep, index: usize, threads: usize, via: Option<&str>) -> Result<&'a Variant> {
+    crate::bounds::threads("--threads", threads)?;
+    let n = sweep.variants.len();
     let v = sweep
         .variants
         .get(index)
-        .with_context(|| format!("the manifest has {} variants; there is no index {index}", sweep.variants.len()))?;
+        .with_context(|| format!("INDEX {index}: the manifest has {n} variants (0 to {})", n.saturating_sub(1)))?;
     let via = match (via, std::env::var("SLURM_JOB_ID")) {
         (Some(v), _) => v.to_string(),
         (None, Ok(job)) => format!("slurm {job}"),

@@ -15,7 +15,7 @@
 
 pub mod rig;
 
-use crate::error::{bail, Context, Result};
+use crate::error::{Context, Result};
 use crate::inputs::{load_params, resolve_gait};
 use crate::output::{ensure_dir, num, write_csv, write_json};
 use crate::plot::{write_panels, Panel, Series, PALETTE};
@@ -241,12 +241,8 @@ pub fn swim_trials(
     limb: &TowingTankParams,
     body: &QuadrupedParams,
 ) -> Result<(SwimReport, Trajectories)> {
-    if trials == 0 {
-        bail!("--trials must be at least 1");
-    }
-    if !(seconds.is_finite() && seconds > 0.0) {
-        bail!("--seconds must be a positive number, got {seconds}");
-    }
+    crate::bounds::count_usize("--trials", trials, 1..=crate::bounds::MAX_REPEATS)?;
+    crate::bounds::duration("--seconds", seconds)?;
     primitive.validate()?;
     let mut quad = Quadruped::new(limb, body.clone()).context("building the quadruped")?;
     let [hip, knee] = limb.servo.drives().context("the limb's servo parameters")?;

@@ -390,7 +390,7 @@ mod tests {
         let again = QuadrupedParams::from_toml_str(&p.to_toml_string(), "round trip").unwrap();
         assert_eq!(again, p);
         let typo = DEFAULT_QUADRUPED_TOML.replace("[trial]", "[trial]\ndurration = 1.0");
-        assert!(matches!(QuadrupedParams::from_toml_str(&typo, "typo"), Err(ParamsError::Parse { .. })));
+        assert!(matches!(QuadrupedParams::from_toml_str(&typo, "typo"), Err(ParamsError::Parse(_))));
         let v1 = DEFAULT_QUADRUPED_TOML.replace("version = 2", "version = 1");
         assert!(matches!(QuadrupedParams::from_toml_str(&v1, "v1"), Err(ParamsError::Version { found: 1, .. })));
         assert_eq!(p.trial_steps(20.0), 120);
@@ -419,8 +419,10 @@ mod tests {
         }
         let broken = file("broken.toml", "version = ");
         for err in [QuadrupedParams::load(&broken).unwrap_err(), crate::TowingTankParams::load(&broken).unwrap_err()] {
-            assert!(matches!(err, ParamsError::Parse { .. }), "{err:?}");
-            assert!(err.to_string().starts_with(&format!("malformed parameter file {}: ", broken.display())));
+            assert!(matches!(err, ParamsError::Parse(_)), "{err:?}");
+            let shown = err.to_string();
+            assert!(shown.starts_with(&format!("malformed parameter file {}, line 1", broken.display())), "{shown}");
+            assert!(!shown.contains('\n'), "{shown}");
         }
         let v1 = file("v1.toml", &DEFAULT_QUADRUPED_TOML.replace("version = 2", "version = 1"));
         assert!(matches!(QuadrupedParams::load(&v1), Err(ParamsError::Version { found: 1, .. })));
