@@ -117,11 +117,47 @@ fn bad_input_gives_a_clear_error_and_writes_nothing() {
 }
 
 #[test]
-fn malformed_parameter_file_is_refused_with_its_name() {
+fn malformed_parameter_file_is_refused_with_its_name_line_and_key_on_one_line() {
     let dir = tempfile::tempdir().unwrap();
     let params = dir.path().join("broken.toml");
     std::fs::write(&params, "version = 1\n[water]\ndensity = \"heavy\"\n").unwrap();
     let o = safeswim(&["sim", "--params", params.to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
-    assert!(!o.status.success());
-    assert!(text(&o).contains("broken.toml"), "{}", text(&o));
+    assert_eq!(o.status.code(), Some(i32::from(safeswim_cli::EXIT_INPUT)), "{}", text(&o));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert_eq!(lines.len(), 1, "{stderr}");
+    let at = format!("{}, line 3, key `water.density`: invalid type", params.display());
+    assert!(lines[0].starts_with("error: malformed parameter file ") && lines[0].contains(&at), "{stderr}");
+}
+
+/// The exit status says whose move it is (README, "Exit codes"): each kind of failure from a
+/// case only it explains, each message said once on one line.
+#[test]
+fn the_exit_status_follows_the_kind_of_failure() {
+    use safeswim_cli::{EXIT_DEVICE, EXIT_INPUT, EXIT_USAGE};
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    std::fs::write(p("config.toml"), "episodes = 3\nbogus = 1\n").unwrap();
+    // A rig whose servo bus is a device that is not there.
+    let example = include_str!("../../rig/examples/emulator.toml");
+    std::fs::write(p("rig.toml"), example.replace("port = \"EMULATED\"", &format!("port = {:?}", p("no-tty")))).unwrap();
+    let cases: [(&[&str], u8, &str); 5] = [
+        (&["sim", "--seconds", "0"], EXIT_USAGE, "--seconds"),
+        (&["train", "--set", "pid.kq=1", "--out", &p("run")], EXIT_USAGE, "pid.kq"),
+        (&["sim", "--params", &p("missing.toml")], EXIT_INPUT, "missing.toml: No such file"),
+        (&["train", "--config", &p("config.toml"), "--out", &p("run")], EXIT_INPUT, "line 2, key `bogus`"),
+        (&["rig", "check", "--rig", &p("rig.toml")], EXIT_DEVICE, "no-tty"),
+    ];
+    for (args, code, needle) in cases {
+        let o = safeswim(args);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(i32::from(code)), "{args:?}: {stderr}");
+        let lines: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error: ")).collect();
+        assert_eq!(lines.len(), 1, "{args:?}: {stderr}");
+        assert!(lines[0].contains(needle), "{args:?}: expected {needle:?} in {stderr}");
+        let said: Vec<&str> = lines[0].split(": ").collect();
+        let mut unique = said.clone();
+        unique.dedup();
+        assert_eq!(said, unique, "{args:?} repeats a cause: {}", lines[0]);
+    }
 }

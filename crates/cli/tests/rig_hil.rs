@@ -96,6 +96,8 @@ fn train_on_the_emulated_rig_survives_ctrl_c_and_resumes() {
         assert_eq!(rows(&run).len(), 3);
     } else {
         assert!(stderr.contains("safe stop") || stderr.contains("stop requested"), "{stderr}");
+        // A command stopped by Ctrl-C exits as interrupted (README, "Exit codes").
+        assert_eq!(out.status.code(), Some(i32::from(safeswim_cli::EXIT_INTERRUPTED)), "{stderr}");
         let before = rows(&run);
         assert!(!before.is_empty() && before.len() < 3, "{before:?}");
         let report = std::fs::read_to_string(run.join("rig_report.json")).unwrap();

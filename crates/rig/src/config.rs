@@ -21,14 +21,9 @@ pub enum ConfigError {
         /// The cause.
         source: std::io::Error,
     },
-    /// The TOML did not parse into a rig configuration.
-    #[error("rig config {origin}: {message}")]
-    Parse {
-        /// The file (or "text").
-        origin: String,
-        /// Parser message.
-        message: String,
-    },
+    /// The TOML did not parse into a rig configuration (the error names the file, line and key).
+    #[error("malformed rig config {0}")]
+    Parse(safeswim_core::toml_text::TomlError),
     /// A value is out of range.
     #[error("rig config: {key}: {reason}")]
     Invalid {
@@ -50,8 +45,7 @@ pub(crate) trait RigFile: serde::de::DeserializeOwned + Serialize {
 
     /// Parses and validates TOML text.
     fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let c: Self =
-            toml::from_str(text).map_err(|e| ConfigError::Parse { origin: origin.into(), message: e.to_string() })?;
+        let c: Self = safeswim_core::toml_text::parse(text, origin).map_err(ConfigError::Parse)?;
         c.check()?;
         Ok(c)
     }

@@ -92,9 +92,6 @@ impl RobotEmulator {
         let limbs = plant.limbs();
         let present: Vec<ServoReading> = slots.iter().map(|s| ServoReading::of_limb(&limbs[s.limb], s.joint)).collect();
         let shared = Arc::new(Mutex::new(Shared { goals: present.iter().map(|r| r.angle).collect(), present }));
-        for b in &cfg.bus {
-            crate::config::check_baud(&format!("bus.{}.baud", b.name), b.baud)?;
-        }
         // One pty carries every servo, so all listen at the rate of the rig file written for it
         // (the first bus's); the XM430-W350's recommended supply is 12.0 V.
         let bus = BusEmulator::open(

@@ -317,6 +317,7 @@ impl QuadRigConfig {
             if b.timeout_ms == 0 {
                 return Err(invalid(&format!("bus.{}.timeout_ms", b.name), "must be at least 1"));
             }
+            crate::config::check_baud(&format!("bus.{}.baud", b.name), b.baud)?;
         }
         if !(self.limits.hip.is_valid() && self.limits.knee.is_valid()) {
             return Err(invalid("limits", "needs finite bounds with min < max"));
@@ -417,6 +418,14 @@ mod tests {
         assert_eq!(ids, [1, 2, 3, 4, 5, 6, 7, 8]);
         let back = QuadRigConfig::from_toml_str(&c.to_toml_string(), "round trip").unwrap();
         assert_eq!(back, c);
+    }
+
+    #[test]
+    fn a_baud_rate_outside_the_x_series_table_is_refused_by_key() {
+        let text = EXAMPLE.replacen("baud = 1000000", "baud = 12345", 1);
+        assert_ne!(text, EXAMPLE, "the example sets the baud rate");
+        let e = QuadRigConfig::from_toml_str(&text, "t").unwrap_err().to_string();
+        assert!(e.contains("bus.") && e.contains(".baud") && e.contains("12345") && e.contains("4500000"), "{e}");
     }
 
     #[test]
