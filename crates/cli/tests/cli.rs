@@ -140,7 +140,8 @@ fn the_exit_status_follows_the_kind_of_failure() {
     std::fs::write(p("config.toml"), "episodes = 3\nbogus = 1\n").unwrap();
     // A rig whose servo bus is a device that is not there.
     let example = include_str!("../../rig/examples/emulator.toml");
-    std::fs::write(p("rig.toml"), example.replace("port = \"EMULATED\"", &format!("port = {:?}", p("no-tty")))).unwrap();
+    std::fs::write(p("rig.toml"), example.replace("port = \"EMULATED\"", &format!("port = {:?}", p("no-tty"))))
+        .unwrap();
     let cases: [(&[&str], u8, &str); 5] = [
         (&["sim", "--seconds", "0"], EXIT_USAGE, "--seconds"),
         (&["train", "--set", "pid.kq=1", "--out", &p("run")], EXIT_USAGE, "pid.kq"),
