@@ -9,7 +9,7 @@
 use crate::error::{bail, Context, Result};
 use crate::learning::make_env;
 use crate::output::{ensure_dir, write_json};
-use crate::plot::{write_panels, Panel, Series, PALETTE};
+use crate::plot::{method_colors, write_panels, Panel, Series};
 use crate::progress::Progress;
 use crate::report::{Block, Document};
 use crate::run_dir::{RunDir, RunInfo};
@@ -359,38 +359,46 @@ pub fn sweep_runs(dirs: &[(PathBuf, String)], spec: &Spec, progress: &dyn Progre
 
 /// Writes the violation-rate and the reward curves of `methods` to the two files named.
 pub fn write_curves(violation: &Path, reward: &Path, spec: &Spec, methods: &[MethodLevel]) -> Result<()> {
-    write_panels(violation, "level", &panels(spec, methods, |m| m.violation_rate, "violation rate"))?;
-    write_panels(reward, "level", &panels(spec, methods, |m| m.mean_reward, "reward"))
+    write_panels(violation, "level", &panels(spec, methods, |m| m.violation_rate, "violation rate")?)?;
+    write_panels(reward, "level", &panels(spec, methods, |m| m.mean_reward, "reward")?)
 }
 
-/// One panel per axis: `metric` against the level, one line per method.
-fn panels(spec: &Spec, methods: &[MethodLevel], metric: fn(&MethodLevel) -> f64, y: &str) -> Vec<Panel> {
+/// One panel per axis: `metric` against the level, one line per method, each method in its
+/// report colour ([`method_colors`]); fails when the methods outnumber the palette.
+pub(crate) fn panels(
+    spec: &Spec,
+    methods: &[MethodLevel],
+    metric: fn(&MethodLevel) -> f64,
+    y: &str,
+) -> Result<Vec<Panel>> {
     let names: Vec<String> = {
         let mut n: Vec<String> = methods.iter().map(|m| m.method.clone()).collect();
         n.sort();
         n.dedup();
         n
     };
-    spec.axes
+    let colors = method_colors(&names).context("robustness curves: one line per method")?;
+    Ok(spec
+        .axes
         .iter()
         .map(|axis| Panel {
             title: axis.name.clone(),
             y_label: y.to_string(),
             series: names
                 .iter()
-                .enumerate()
-                .map(|(i, name)| {
+                .zip(&colors)
+                .map(|(name, &color)| {
                     let mut points: Vec<(f64, f64)> = methods
                         .iter()
                         .filter(|m| &m.method == name && m.axis == axis.name)
                         .map(|m| (m.level, metric(m)))
                         .collect();
                     points.sort_by(|a, b| a.0.total_cmp(&b.0));
-                    Series { label: name.clone(), color: PALETTE[i % PALETTE.len()], points }
+                    Series { label: name.clone(), color, points }
                 })
                 .collect(),
         })
-        .collect()
+        .collect())
 }
 
 /// The Markdown/HTML table of the sweep.

@@ -655,8 +655,9 @@ fn quadruped_blocks(r: &Results, d: &mut Document) {
     d.push(Block::Figure {
         file: "figures/fig4_distance.svg".into(),
         caption: format!(
-            "Fig. 4 — distance travelled in {} s, mean ± std over trials, two gaits per method.",
-            p.swim.seconds
+            "Fig. 4 — distance travelled in {} s, mean ± std over trials, {} gait(s) per method in its colour, the \
+             first gait darkest.",
+            p.swim.seconds, p.swim.gaits_per_method
         ),
     });
     d.push(Block::Figure {
