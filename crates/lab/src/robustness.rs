@@ -16,6 +16,7 @@ use crate::run_dir::{RunDir, RunInfo};
 use rayon::prelude::*;
 use safeswim_core::perturb::{Perturbation, Perturbed};
 use safeswim_core::stats::cvar;
+use safeswim_core::toml_text;
 use safeswim_learn::config::PpoConfig;
 use safeswim_learn::eval::{evaluate, EvalReport};
 use safeswim_learn::model::ModelSnapshot;
@@ -125,7 +126,7 @@ impl Spec {
     /// Parses `text` (from `origin`, whose directory `calibration` reports are relative to) and
     /// expands `calibration` axes; refuses anything malformed.
     pub fn parse(text: &str, origin: &str, dir: &Path) -> Result<Spec> {
-        let mut spec: Spec = toml::from_str(text).with_context(|| format!("malformed robustness spec {origin}"))?;
+        let mut spec: Spec = toml_text::parse(text, origin).context("malformed robustness spec")?;
         if spec.rollouts == 0 {
             bail!("robustness spec {origin}: rollouts must be at least 1");
         }
