@@ -45,20 +45,21 @@ def pty(tmp_path_factory):
         [binary, "rig", "emulate", "--config", str(config), "--seconds", "300"],
         stdout=subprocess.PIPE,
         stderr=log,
-        text=True,
     )
     try:
-        path, lines, deadline = None, [], time.monotonic() + 60
-        while path is None or not lines[-1].startswith("serving"):
-            ready, _, _ = select.select([proc.stdout], [], [], max(0.0, deadline - time.monotonic()))
-            line = proc.stdout.readline() if ready else ""
-            if not line:
+        # Raw reads of the pipe: a buffered readline may take several lines at once, which
+        # select then no longer sees.
+        fd, text, deadline = proc.stdout.fileno(), b"", time.monotonic() + 60
+        while b"serving" not in text:
+            ready, _, _ = select.select([fd], [], [], max(0.0, deadline - time.monotonic()))
+            chunk = os.read(fd, 4096) if ready else b""
+            if not chunk:
                 log.seek(0)
-                pytest.fail(f"the emulator did not start: {''.join(lines)}{log.read()}")
-            lines.append(line)
-            # "servo bus (Dynamixel 2.0, IDs 1 and 2): /dev/pts/3"
-            if line.startswith("servo bus"):
-                path = line.rsplit(": ", 1)[1].strip()
+                pytest.fail(f"the emulator did not start: {text.decode(errors='replace')}{log.read()}")
+            text += chunk
+        # "servo bus (Dynamixel 2.0, IDs 1 and 2): /dev/pts/3"
+        lines = text.decode().splitlines()
+        path = next(line for line in lines if line.startswith("servo bus")).rsplit(": ", 1)[1].strip()
         yield path
     finally:
         proc.terminate()
