@@ -1,6 +1,7 @@
 //! The losses of one minibatch segment and their gradients with respect to the networks'
-//! outputs, on plain slices: the same formulas as [`crate::ppo::loss`] and
-//! [`crate::nets::PolicyNet::log_prob`], differentiated by hand.
+//! outputs, on plain slices: the same formulas as [`crate::ppo::loss`],
+//! [`crate::nets::PolicyNet::log_prob`] and [`crate::imitation`]'s behaviour cloning,
+//! differentiated by hand.
 
 use crate::config::CycleClip;
 use crate::nets::policy::LN_2PI;
@@ -139,6 +140,20 @@ pub fn value_loss(value: &[f32], returns: &[f64], d_value: &mut [f32]) -> f64 {
         let e = value[i] - returns[i] as f32;
         l += f64::from(e * e);
         d_value[i] = 2.0 * e / n as f32;
+    }
+    l / n as f64
+}
+
+/// `mean((μ − a)²)` over every component of every row, the behaviour-cloning loss of
+/// [`crate::imitation`], and its gradient `2(μ − a)/n` (`n = mean.len()`) into `d_mean`. The
+/// mean action alone: the log-std is no input, so it gets no gradient and keeps its value.
+pub fn mean_action_loss(mean: &[f32], actions: &[f32], d_mean: &mut [f32]) -> f64 {
+    let n = actions.len();
+    let mut l = 0.0;
+    for i in 0..n {
+        let e = mean[i] - actions[i];
+        l += f64::from(e * e);
+        d_mean[i] = 2.0 * e / n as f32;
     }
     l / n as f64
 }

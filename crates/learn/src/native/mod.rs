@@ -1,11 +1,12 @@
 //! The policy and critics without an autodiff engine: hand-written forward and backward passes
 //! ([`network`]), the losses differentiated by hand ([`loss`]), the PPO update loop on flat
-//! parameter vectors ([`update`]) and incremental control-step inference ([`step`]), on the
-//! `gemm` kernels ([`kernels`]).
+//! parameter vectors ([`update`], which also runs imitation's behaviour cloning and critic
+//! pre-fit) and incremental control-step inference ([`step`]), on the `gemm` kernels
+//! ([`kernels`]).
 //!
-//! burn's autodiff path ([`crate::ppo::ppo_update`]) stays the reference: the exactness tests
-//! compare this engine's losses and gradients with it on the same weights and batch, and
-//! `update_engine = "burn"` selects it. Why a hand-written pass at all, and what it costs to
+//! burn's autodiff path ([`crate::ppo::ppo_update`], and [`crate::imitation`]'s) stays the
+//! reference: the exactness tests compare this engine's losses and gradients with it on the
+//! same weights and batch, and `update_engine = "burn"` selects it for both. Why a hand-written pass at all, and what it costs to
 //! keep, is in `docs/decisions.md` ("The native update engine").
 
 pub mod kernels;
@@ -16,4 +17,4 @@ pub mod update;
 
 pub use network::NativeNet;
 pub use step::StepState;
-pub use update::{EpisodePass, NativeEngine};
+pub use update::{select_engine, EpisodePass, NativeEngine};

@@ -1,9 +1,13 @@
 //! The PPO update of [`crate::ppo::ppo_update`] on the hand-written passes: same segments, same
 //! shuffles, same losses, same clipping and Adam, with every network (policy, reward critic, one
-//! cost critic per constraint) as a flat vector.
+//! cost critic per constraint) as a flat vector. Imitation's behaviour cloning and critic
+//! pre-fit ([`crate::imitation`]) run on the same passes, clipping and Adam, one chunk at a time.
 
 use crate::agent::{inference_device, Agent};
-use crate::native::loss::{actor_loss, log_prob, value_loss, ActorTargets};
+use crate::config::{PpoConfig, UpdateEngine};
+use crate::error::LearnError;
+use crate::imitation::{ImitationChunk, ImitationLosses};
+use crate::native::loss::{actor_loss, log_prob, mean_action_loss, value_loss, ActorTargets};
 use crate::native::network::{Layout, NativeNet, NetDims, Tape};
 use crate::net_config::NetworkConfig;
 use crate::optim::{clip_factor, Adam, AdamConfig};
@@ -266,6 +270,16 @@ impl NativeEngine {
 
     /// Writes the workers' weights and moments back into `agent` and `opt`.
     fn store(&self, agent: Agent, opt: &mut Optimizers) -> Result<Agent, String> {
+        let agent = self.store_weights(agent)?;
+        let w = self.workers.as_ref().ok_or("native engine holds no networks")?;
+        opt.policy = w[0].adam.to_adam(&w[0].net.layout)?;
+        opt.reward_critic = w[1].adam.to_adam(&w[1].net.layout)?;
+        opt.cost_critics = w[2..].iter().map(|w| w.adam.to_adam(&w.net.layout)).collect::<Result<_, _>>()?;
+        Ok(agent)
+    }
+
+    /// Writes the workers' weights back into `agent`.
+    fn store_weights(&self, agent: Agent) -> Result<Agent, String> {
         let w = self.workers.as_ref().ok_or("native engine holds no networks")?;
         let weights = |k: usize| w[k].net.layout.unflatten(&w[k].net.params);
         let Agent { policy, reward_critic, cost_critic, extra_cost_critics } = agent;
@@ -279,9 +293,6 @@ impl NativeEngine {
                 .map(|(i, c)| crate::nets::load_params(c, &weights(3 + i)))
                 .collect::<Result<_, _>>()?,
         };
-        opt.policy = w[0].adam.to_adam(&w[0].net.layout)?;
-        opt.reward_critic = w[1].adam.to_adam(&w[1].net.layout)?;
-        opt.cost_critics = w[2..].iter().map(|w| w.adam.to_adam(&w.net.layout)).collect::<Result<_, _>>()?;
         Ok(agent)
     }
 
@@ -376,6 +387,141 @@ impl NativeEngine {
         let vc = rc.iter().map(|r| r.loss).sum();
         let losses = SegmentLosses { actor: rp.loss, step: rp.step, cycle: rp.cycle, vr: rr.loss, vc };
         (losses, rp.log_ratio, rp.grad_norm, rp.held)
+    }
+}
+
+/// Imitation ([`crate::imitation`]) on the hand-written passes: [`begin_imitation`] loads the
+/// networks with fresh Adam states, [`imitation_step`] trains on one chunk,
+/// [`end_imitation`] writes the weights back.
+///
+/// [`begin_imitation`]: NativeEngine::begin_imitation
+/// [`imitation_step`]: NativeEngine::imitation_step
+/// [`end_imitation`]: NativeEngine::end_imitation
+impl NativeEngine {
+    /// Loads `agent`'s networks for imitation, each with a fresh Adam state of `adam` (as
+    /// imitation's burn path starts from [`Adam::new`]).
+    pub fn begin_imitation(&mut self, agent: &Agent, adam: AdamConfig) -> Result<(), String> {
+        self.load(agent, &Optimizers::new(adam, agent.cost_critic_count()))
+    }
+
+    /// One imitation step on `chunk`: forward, loss and backward of the policy and, when the
+    /// chunk carries returns, of the reward and (first) cost critic; then each network's own
+    /// gradient-norm clip to `max_grad_norm` and Adam step of size `lr`, as in burn's path.
+    /// Returns the losses at the weights before the step.
+    pub fn imitation_step(
+        &mut self,
+        chunk: &ImitationChunk<'_>,
+        lr: f64,
+        max_grad_norm: Option<f64>,
+    ) -> Result<ImitationLosses, String> {
+        self.imitation_chunk(chunk, Some((lr, max_grad_norm)))
+    }
+
+    /// The networks after imitation, written back into `agent` (the one
+    /// [`begin_imitation`](Self::begin_imitation) loaded).
+    pub fn end_imitation(&mut self, agent: Agent) -> Result<Agent, String> {
+        self.store_weights(agent)
+    }
+
+    /// Losses and gradients of one imitation chunk at `agent`'s weights, without a step: what
+    /// the exactness tests compare with [`crate::imitation::chunk_gradients`]. Gradients are by
+    /// tensor name, for the policy and, when the chunk carries returns, the reward and cost
+    /// critic. The policy's `log_std` is in its set with a zero gradient (it is no input of the
+    /// loss; burn's set leaves it out).
+    pub fn imitation_gradients(
+        &mut self,
+        agent: &Agent,
+        chunk: &ImitationChunk<'_>,
+    ) -> Result<(ImitationLosses, Vec<BTreeMap<String, crate::nets::NamedTensor>>), String> {
+        self.load(agent, &Optimizers::new(AdamConfig::default(), agent.cost_critic_count()))?;
+        let losses = self.imitation_chunk(chunk, None)?;
+        let w = self.workers.as_ref().ok_or("no networks")?;
+        let trained = if chunk.returns.is_some() { 3 } else { 1 };
+        Ok((losses, w[..trained].iter().map(|w| w.net.layout.unflatten(&w.grad)).collect()))
+    }
+
+    /// Forward, loss and backward of the networks `chunk` trains, then (with `step`: the
+    /// learning rate and the clip) clipping and Adam.
+    fn imitation_chunk(
+        &mut self,
+        chunk: &ImitationChunk<'_>,
+        step: Option<(f64, Option<f64>)>,
+    ) -> Result<ImitationLosses, String> {
+        let workers = self.workers.as_mut().ok_or("native engine holds no networks")?;
+        let (len, s_len) = (chunk.steps(), chunk.positions());
+        if chunk.observations.len() != s_len * OBS_DIM || chunk.actions.len() != len * ACT_DIM || s_len < len {
+            return Err(format!(
+                "an imitation chunk of {} observation and {} action values with offset {}",
+                chunk.observations.len(),
+                chunk.actions.len(),
+                chunk.offset
+            ));
+        }
+        if s_len > workers[0].net.max_positions() {
+            return Err(format!("a pass of {s_len} observations is longer than network.max_seq_len"));
+        }
+        let pass = |w: &mut Worker, target: Target<'_>| -> f64 {
+            w.grad.iter_mut().for_each(|g| *g = 0.0);
+            let out = w.net.forward(chunk.observations, s_len, chunk.offset, &mut w.tape);
+            w.d_out.clear();
+            w.d_out.resize(out.len(), 0.0);
+            let loss = match target {
+                Target::Actions(a) => mean_action_loss(out, a, &mut w.d_out),
+                Target::Returns(r) => value_loss(out, r, &mut w.d_out),
+            };
+            // The policy's log-std is no input of the loss, so its gradient stays zero; Adam's
+            // moments of it stay zero and its step is exactly 0, as burn's step without a
+            // gradient leaves it.
+            w.net.backward(&mut w.tape, &w.d_out, &mut w.grad);
+            if let Some((lr, max_grad_norm)) = step {
+                let norm = w.grad.iter().map(|&g| f64::from(g) * f64::from(g)).sum::<f64>().sqrt();
+                let Worker { net, grad, adam, .. } = w;
+                adam.step(&mut net.params, grad, clip_factor(norm, max_grad_norm), lr);
+            }
+            loss
+        };
+        let mut losses = ImitationLosses { bc: pass(&mut workers[0], Target::Actions(chunk.actions)), vr: 0.0, vc: 0.0 };
+        if let Some((returns_r, returns_c)) = chunk.returns {
+            if returns_r.len() != len || returns_c.len() != len {
+                return Err(format!("{} and {} returns for a chunk of {len} steps", returns_r.len(), returns_c.len()));
+            }
+            losses.vr = pass(&mut workers[1], Target::Returns(returns_r));
+            losses.vc = pass(&mut workers[2], Target::Returns(returns_c));
+        }
+        Ok(losses)
+    }
+}
+
+/// What an imitation pass fits its network's outputs to.
+#[derive(Clone, Copy)]
+enum Target<'a> {
+    /// The demonstrated actions (behaviour cloning of the mean).
+    Actions(&'a [f32]),
+    /// Discounted returns (a critic's pre-fit).
+    Returns(&'a [f64]),
+}
+
+/// The native engine when `cfg.update_engine` allows it and it fits `agent`'s networks, for
+/// `what` (the PPO update, imitation); the choice and, for a fallback, its reason are logged.
+/// Asking for `native` where it does not fit is an error.
+pub fn select_engine(cfg: &PpoConfig, agent: &Agent, what: &str) -> crate::Result<Option<NativeEngine>> {
+    if cfg.update_engine == UpdateEngine::Burn {
+        tracing::info!("{what} engine: burn autodiff (update_engine = \"burn\")");
+        return Ok(None);
+    }
+    let engine = NativeEngine::new(&cfg.network, 1);
+    match engine.check(agent) {
+        Ok(()) => {
+            tracing::debug!("{what} engine: native (hand-written forward and backward passes)");
+            Ok(Some(engine))
+        }
+        Err(reason) if cfg.update_engine == UpdateEngine::Native => {
+            Err(LearnError::InvalidConfig { field: "update_engine", reason: format!("native does not fit: {reason}") })
+        }
+        Err(reason) => {
+            tracing::warn!("{what} engine: burn autodiff, the native engine does not fit the networks: {reason}");
+            Ok(None)
+        }
     }
 }
 

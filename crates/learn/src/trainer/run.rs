@@ -25,13 +25,13 @@
 //! CPU, and every random draw comes from a saved stream.
 
 use crate::agent::{derive_seed, inference_device, training_device, Agent};
-use crate::config::{AsymCondition, CostHandling, PpoConfig, UpdateEngine};
+use crate::config::{AsymCondition, CostHandling, PpoConfig};
 use crate::constraint::Constraint;
 use crate::error::{LearnError, Result};
 use crate::eval::inference_episode;
 use crate::log::{ConstraintLog, EpisodeLog};
 use crate::model::{ActionFrame, ModelSnapshot};
-use crate::native::NativeEngine;
+use crate::native::{select_engine, NativeEngine};
 use crate::nets::params::{read_f32, read_f64};
 use crate::nets::MaskCache;
 use crate::normalize::ObsNormalizer;
@@ -174,7 +174,7 @@ impl Trainer {
     ) -> Result<Self> {
         let bands = cfg.network.bands();
         let cost_model = CostModel::new(cfg.cycle_detection, cfg.fallback_period_steps);
-        let native = select_engine(&cfg, &agent)?;
+        let native = select_engine(&cfg, &agent, "PPO update")?;
         let constraints = cfg.constraint_set();
         Ok(Trainer {
             constraints,
@@ -607,30 +607,6 @@ impl Trainer {
             on_episode(&log);
         }
         Ok(())
-    }
-}
-
-/// The native engine when `cfg.update_engine` allows it and it fits `agent`'s networks; the
-/// choice and, for a fallback, its reason are logged. Asking for `native` where it does not
-/// fit is an error.
-fn select_engine(cfg: &PpoConfig, agent: &Agent) -> Result<Option<NativeEngine>> {
-    if cfg.update_engine == UpdateEngine::Burn {
-        tracing::info!("PPO update engine: burn autodiff (update_engine = \"burn\")");
-        return Ok(None);
-    }
-    let engine = NativeEngine::new(&cfg.network, 1);
-    match engine.check(agent) {
-        Ok(()) => {
-            tracing::debug!("PPO update engine: native (hand-written forward and backward passes)");
-            Ok(Some(engine))
-        }
-        Err(reason) if cfg.update_engine == UpdateEngine::Native => {
-            Err(LearnError::InvalidConfig { field: "update_engine", reason: format!("native does not fit: {reason}") })
-        }
-        Err(reason) => {
-            tracing::warn!("PPO update engine: burn autodiff, the native engine does not fit the networks: {reason}");
-            Ok(None)
-        }
     }
 }
 
