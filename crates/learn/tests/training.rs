@@ -471,7 +471,9 @@ fn digest(logs: &[EpisodeLog], t: &Trainer) -> u64 {
 /// bit: the digests were computed by this same test with the code of commit 0891020 (the last
 /// one before `[[constraints]]`), on both engines. The learner's later fixes are undone by the
 /// overrides the reproduction's "old learner" uses (its `[fixes]` stage), so this also shows
-/// that those overrides give the old learner exactly.
+/// that those overrides give the old learner exactly. Imitation ran on burn then; the initial
+/// model is imitated on burn here too, whichever engine trains (the native imitation rounds
+/// differently and has its own tests, `tests/native_imitation.rs`).
 #[test]
 fn the_single_constraint_run_is_bit_identical_to_the_trainer_before_several_constraints() {
     for (engine, want) in
@@ -496,7 +498,8 @@ fn the_single_constraint_run_is_bit_identical_to_the_trainer_before_several_cons
         };
         cfg.cycle_detection.method = safeswim_core::spectrum::CycleMethod::Fundamental;
         cfg.cycle_detection.half_cycle_lag = safeswim_core::cost::HalfCycleLag::Floor;
-        let mut t = trainer(cfg);
+        let il = model_for(&PpoConfig { update_engine: UpdateEngine::Burn, ..cfg.clone() });
+        let mut t = Trainer::new(cfg, Initialization::Imitation(Box::new(il))).unwrap();
         let logs = run(&mut t, &mut Oscillator::new(STEPS), 4);
         assert_eq!(digest(&logs, &t), want, "{engine:?}");
     }
