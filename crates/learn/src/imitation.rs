@@ -204,10 +204,8 @@ struct ChunkGraph {
 fn chunk_graph(agent: &Agent, chunk: &ImitationChunk<'_>, masks: &mut MaskCache) -> ChunkGraph {
     let device = masks.device().clone();
     let (len, off) = (chunk.steps(), chunk.offset);
-    let x = Tensor::<3>::from_data(
-        TensorData::new(chunk.observations.to_vec(), [1, chunk.positions(), OBS_DIM]),
-        &device,
-    );
+    let x =
+        Tensor::<3>::from_data(TensorData::new(chunk.observations.to_vec(), [1, chunk.positions(), OBS_DIM]), &device);
     let mean = agent.policy.mean_sequence(x.clone(), masks).narrow(1, off, len).reshape([len, ACT_DIM]);
     let target = Tensor::<2>::from_data(TensorData::new(chunk.actions.to_vec(), [len, ACT_DIM]), &device);
     let bc = (mean - target).powi_scalar(2).mean();
@@ -343,10 +341,9 @@ pub fn imitate(demos: &DemonstrationSet, cfg: &PpoConfig) -> Result<(ModelSnapsh
     let agent = Agent::new(&cfg.network, cfg.seed, &device);
     let mut engine = match select_engine(cfg, &agent, "imitation")? {
         Some(mut native) => {
-            native.begin_imitation(&agent, cfg.adam).map_err(|reason| LearnError::InvalidConfig {
-                field: "update_engine",
-                reason,
-            })?;
+            native
+                .begin_imitation(&agent, cfg.adam)
+                .map_err(|reason| LearnError::InvalidConfig { field: "update_engine", reason })?;
             Engine::Native(native, agent)
         }
         None => Engine::Burn {

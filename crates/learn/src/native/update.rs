@@ -480,7 +480,8 @@ impl NativeEngine {
             }
             loss
         };
-        let mut losses = ImitationLosses { bc: pass(&mut workers[0], Target::Actions(chunk.actions)), vr: 0.0, vc: 0.0 };
+        let mut losses =
+            ImitationLosses { bc: pass(&mut workers[0], Target::Actions(chunk.actions)), vr: 0.0, vc: 0.0 };
         if let Some((returns_r, returns_c)) = chunk.returns {
             if returns_r.len() != len || returns_c.len() != len {
                 return Err(format!("{} and {} returns for a chunk of {len} steps", returns_r.len(), returns_c.len()));
