@@ -474,7 +474,7 @@ impl NativeEngine {
             // gradient leaves it.
             w.net.backward(&mut w.tape, &w.d_out, &mut w.grad);
             if let Some((lr, max_grad_norm)) = step {
-                let norm = w.grad.iter().map(|&g| f64::from(g) * f64::from(g)).sum::<f64>().sqrt();
+                let norm = grad_norm(&w.grad);
                 let Worker { net, grad, adam, .. } = w;
                 adam.step(&mut net.params, grad, clip_factor(norm, max_grad_norm), lr);
             }
@@ -491,6 +491,39 @@ impl NativeEngine {
         }
         Ok(losses)
     }
+}
+
+/// `‖g‖₂` in `f64` with eight partial sums, so that it vectorises: a single running sum is a
+/// chain of dependent additions, which on imitation's many small steps cost about as much as
+/// Adam. Both builds add in the same order, so the result does not depend on the CPU's vector
+/// width. (The PPO update keeps its single sum, which its bit-exact histories were taken with.)
+fn grad_norm(g: &[f32]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if crate::native::network::wide_vectors() {
+        // SAFETY: the CPU has AVX2 and FMA (checked just above).
+        return unsafe { grad_norm_avx2(g) };
+    }
+    grad_norm_impl(g)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn grad_norm_avx2(g: &[f32]) -> f64 {
+    grad_norm_impl(g)
+}
+
+#[inline(always)]
+fn grad_norm_impl(g: &[f32]) -> f64 {
+    let mut lanes = [0.0f64; 8];
+    let rows = g.chunks_exact(8);
+    let rest = rows.remainder();
+    for row in rows {
+        for (acc, &x) in lanes.iter_mut().zip(row) {
+            *acc += f64::from(x) * f64::from(x);
+        }
+    }
+    let tail: f64 = rest.iter().map(|&x| f64::from(x) * f64::from(x)).sum();
+    (lanes.iter().sum::<f64>() + tail).sqrt()
 }
 
 /// What an imitation pass fits its network's outputs to.
@@ -607,5 +640,21 @@ impl Pass<'_> {
             adam.step(&mut net.params, grad, factor, lr);
         }
         report
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_lane_split_gradient_norm_is_the_norm() {
+        for n in [0usize, 1, 7, 8, 9, 100, 74_001] {
+            let g: Vec<f32> = (0..n).map(|i| ((i * 37 % 101) as f32 - 50.0) * 1e-3).collect();
+            let want = g.iter().map(|&x| f64::from(x) * f64::from(x)).sum::<f64>().sqrt();
+            let got = grad_norm(&g);
+            assert!((got - want).abs() <= 1e-12 * want.max(1e-300), "n = {n}: {got} vs {want}");
+            assert_eq!(grad_norm_impl(&g), got, "n = {n}: the builds differ");
+        }
     }
 }
