@@ -72,7 +72,11 @@ fn episode(t: usize, seed: u64) -> Episode {
 /// Compares the two engines on steps `s..e` of an episode, with `W − 1` steps of context as
 /// imitation cuts them, with and without the critic pre-fit.
 fn compare(net: &NetworkConfig, s: usize, e: usize, seed: u64) {
-    let agent = Agent::new(net, seed, &training_device());
+    compare_at(&Agent::new(net, seed, &training_device()), net, s, e, seed)
+}
+
+/// [`compare`] at `agent`'s weights.
+fn compare_at(agent: &Agent, net: &NetworkConfig, s: usize, e: usize, seed: u64) {
     let ep = episode(e + 5, seed + 100);
     let ctx = s.saturating_sub(net.window - 1);
     for prefit in [true, false] {
@@ -83,8 +87,8 @@ fn compare(net: &NetworkConfig, s: usize, e: usize, seed: u64) {
             returns: prefit.then(|| (&ep.ret_r[s..e], &ep.ret_c[s..e])),
         };
         let mut masks = MaskCache::new(net.bands(), &training_device());
-        let (lb, gb) = chunk_gradients(&agent, &chunk, &mut masks);
-        let (ln, gn) = NativeEngine::new(net, 1).imitation_gradients(&agent, &chunk).unwrap();
+        let (lb, gb) = chunk_gradients(agent, &chunk, &mut masks);
+        let (ln, gn) = NativeEngine::new(net, 1).imitation_gradients(agent, &chunk).unwrap();
         let what = format!("window {}, steps {s}..{e}, pre-fit {prefit}", net.window);
         assert_close(&format!("{what}: BC loss"), ln.bc, lb.bc);
         assert_close(&format!("{what}: reward critic loss"), ln.vr, lb.vr);
@@ -124,6 +128,18 @@ fn another_architecture_agrees_too() {
 }
 
 const STEPS: usize = 60;
+
+#[test]
+fn trained_weights_agree_too() {
+    // Away from the initialisation (the policy's output layer starts small): the weights after
+    // a few epochs of imitation.
+    let mut cfg = small_config(13, UpdateEngine::Burn);
+    cfg.network = NetworkConfig { max_seq_len: 256, ..NetworkConfig::default() };
+    cfg.imitation.epochs = 4;
+    let model = imitate(&demonstrations(2, 150), &cfg).unwrap().0;
+    compare_at(&model.agent, &cfg.network, 0, 64, 14);
+    compare_at(&model.agent, &cfg.network, 64, 128, 15);
+}
 
 fn small_config(seed: u64, engine: UpdateEngine) -> PpoConfig {
     let mut cfg = PpoConfig {
