@@ -116,8 +116,9 @@ pub enum LrSchedule {
     Linear,
 }
 
-/// Which implementation computes the PPO update. Both give the same update up to
-/// floating-point reassociation (the exactness tests hold them to 1e-5).
+/// Which implementation computes the PPO update and imitation ([`crate::imitation`]). Both give
+/// the same gradients up to floating-point reassociation (the exactness tests hold them to
+/// 1e-5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum UpdateEngine {
@@ -126,7 +127,8 @@ pub enum UpdateEngine {
     Auto,
     /// Hand-written forward and backward passes ([`crate::native`]); several times faster.
     Native,
-    /// burn's autodiff ([`crate::ppo::ppo_update`]), the reference.
+    /// burn's autodiff ([`crate::ppo::ppo_update`], [`crate::imitation::chunk_gradients`]'s
+    /// graph), the reference.
     Burn,
 }
 
@@ -225,7 +227,7 @@ pub struct PpoConfig {
     pub max_grad_norm: Option<f64>,
     /// Adam settings shared by every network.
     pub adam: AdamConfig,
-    /// Implementation of the update. Default: `auto` (the native engine).
+    /// Implementation of the update and of imitation. Default: `auto` (the native engine).
     pub update_engine: UpdateEngine,
 
     // ---- inputs and networks ----------------------------------------------------------------
