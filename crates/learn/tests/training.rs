@@ -473,11 +473,16 @@ fn digest(logs: &[EpisodeLog], t: &Trainer) -> u64 {
 /// overrides the reproduction's "old learner" uses (its `[fixes]` stage), so this also shows
 /// that those overrides give the old learner exactly. Imitation ran on burn then; the initial
 /// model is imitated on burn here too, whichever engine trains (the native imitation rounds
-/// differently and has its own tests, `tests/native_imitation.rs`).
+/// differently and has its own tests, `tests/native_imitation.rs`). The native digest was
+/// taken again, both of them, when the native engine's `exp`, `tanh` and softmax became
+/// polynomials with fixed-order lane sums (docs/decisions.md, "Vectorised exp and tanh"): that
+/// rounds differently from libm, and the rollouts' control steps run on the native step on
+/// either update engine, so from then on both digests are that code's, not commit 0891020's
+/// bit for bit.
 #[test]
 fn the_single_constraint_run_is_bit_identical_to_the_trainer_before_several_constraints() {
     for (engine, want) in
-        [(UpdateEngine::Native, 0xdd17_6914_2eba_6ef2_u64), (UpdateEngine::Burn, 0x1144_e937_d167_6549)]
+        [(UpdateEngine::Native, 0x5744_357f_8c70_690a_u64), (UpdateEngine::Burn, 0x186f_eba3_49aa_17a2)]
     {
         // The cycle rule of that time, and only the columns it logged.
         let mut cfg = PpoConfig {

@@ -242,6 +242,123 @@ pub fn erf(x: f32) -> f32 {
     x * p / q
 }
 
+/// `eˣ` by Cephes' `expf` (S. L. Moshier, Cephes Math Library, `expf.c`; the form Eigen's
+/// `pexp_float` and the `sse_mathfun` SIMD ports use): `x = n·ln2 + r` with `n` rounded to
+/// nearest (an add and subtract of 1.5·2²³, no `floor` call), `ln2` split in two so `r` is
+/// exact, `|r| ≤ ln2/2`, then `eʳ ≈ 1 + r + r²·P(r)` with a degree-5 `P`, scaled by `2ⁿ` built in
+/// the exponent bits. No branch or table, so a loop of it vectorises, and plain `f32` `·`/`+`
+/// only (no `mul_add`), so every vector width rounds it alike.
+///
+/// Bounds (tested densely in this module): relative error against libm's `expf` at most
+/// 2.5e-7 (about two `f32` steps) on `[−87.33, 88.37]`. Below `ln(f32::MIN_POSITIVE) = −87.3365`
+/// it returns exactly 0 (libm goes on into subnormals, below 1.2e-38 in absolute value), above
+/// `88.376` it returns `e^88.376` (finite, where libm overflows to ∞; no caller passes a
+/// positive argument: softmax's are `≤ 0`, GELU's and tanh's too). NaN in gives NaN out.
+#[inline(always)]
+#[allow(clippy::excessive_precision)]
+pub fn exp(x: f32) -> f32 {
+    const LO: f32 = -87.336_54;
+    const HI: f32 = 88.376_26;
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const C1: f32 = 0.693_359_375;
+    const C2: f32 = -2.121_944_4e-4;
+    const ROUND: f32 = 12_582_912.0; // 1.5·2²³: adding and subtracting it rounds to an integer
+    const P: [f32; 6] = [
+        1.987_569_15e-4,
+        1.398_199_950_7e-3,
+        8.333_451_907_3e-3,
+        4.166_579_589_4e-2,
+        1.666_666_545_9e-1,
+        5.000_000_120_1e-1,
+    ];
+    let xc = x.clamp(LO, HI);
+    let n = (xc * LOG2E + ROUND) - ROUND;
+    let r = xc - n * C1 - n * C2;
+    let mut p = P[0];
+    for c in &P[1..] {
+        p = p * r + c;
+    }
+    let e = p * (r * r) + r + 1.0;
+    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    let y = e * scale;
+    if x < LO {
+        0.0
+    } else {
+        y
+    }
+}
+
+/// `tanh(x)` as Eigen's `generic_fast_tanh_float`: `x·P(x²)/Q(x²)` (degree 13/6 rational,
+/// the coefficients also in ONNX Runtime's MLAS `tanh.cpp`), the input clamped to
+/// `±7.905311`, where the rational rounds to `±1`. Odd bit for bit, no branch or table, plain
+/// `f32` `·`/`+`/`÷` (no `mul_add`), so it vectorises and rounds alike at every vector width.
+///
+/// Bounds (tested below): within 6e-7 of libm's `tanhf` on all of `f32` (a few `f32` steps near
+/// ±1; relative error at most 5e-7, 4.2e-7 measured), `|tanh(x)| ≤ 1`, and exactly `±1` from `|x| ≥ 7.905311` on
+/// (for ±∞ too). NaN in gives NaN out.
+#[inline(always)]
+#[allow(clippy::excessive_precision)]
+pub fn tanh(x: f32) -> f32 {
+    const CLAMP: f32 = 7.905_311_107_635_498_05;
+    const A: [f32; 7] = [
+        -2.760_768_477_423_55e-16,
+        2.000_187_904_824_77e-13,
+        -8.604_671_522_137_35e-11,
+        5.122_297_090_371_14e-8,
+        1.485_722_357_179_79e-5,
+        6.372_619_288_754_36e-4,
+        4.893_524_558_917_86e-3,
+    ];
+    const B: [f32; 4] =
+        [1.198_258_394_667_02e-6, 1.185_347_056_866_54e-4, 2.268_434_632_439_00e-3, 4.893_525_185_543_85e-3];
+    let x = x.clamp(-CLAMP, CLAMP);
+    let x2 = x * x;
+    let mut p = A[0];
+    for c in &A[1..] {
+        p = p * x2 + c;
+    }
+    let mut q = B[0];
+    for c in &B[1..] {
+        q = q * x2 + c;
+    }
+    (x * p / q).clamp(-1.0, 1.0)
+}
+
+/// `row ← softmax(row)` in three passes over the contiguous row: the maximum, `exp(v − max)`
+/// with its sum, the division. The max and the sum each run in eight partial lanes added in a
+/// fixed order (as [`dot`]), so they vectorise and give the same bits at every vector width.
+#[inline(always)]
+pub fn softmax(row: &mut [f32]) {
+    let c = row.chunks_exact(8);
+    let mut mx = c.remainder().iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+    let mut lanes = [f32::NEG_INFINITY; 8];
+    for v in c {
+        for k in 0..8 {
+            lanes[k] = lanes[k].max(v[k]);
+        }
+    }
+    for l in lanes {
+        mx = mx.max(l);
+    }
+    let mut acc = [0.0f32; 8];
+    let mut c = row.chunks_exact_mut(8);
+    for v in &mut c {
+        for k in 0..8 {
+            v[k] = exp(v[k] - mx);
+            acc[k] += v[k];
+        }
+    }
+    let mut tail = 0.0f32;
+    for v in c.into_remainder() {
+        *v = exp(*v - mx);
+        tail += *v;
+    }
+    let sum = reduce8(acc) + tail;
+    for v in row.iter_mut() {
+        *v /= sum;
+    }
+}
+
 /// Exact-form GELU `x·Φ(x)`, `Φ(x) = (1 + erf(x/√2))/2`, as burn's (which calls libm's `erf`).
 #[inline(always)]
 pub fn gelu(x: f32) -> f32 {
@@ -249,14 +366,14 @@ pub fn gelu(x: f32) -> f32 {
 }
 
 /// GELU of every element of `x` into `act`, and its derivative `Φ(x) + x·φ(x)` into `dact`.
-/// Three passes so that the two without a libm call vectorise.
+/// Three passes, each of which vectorises (no libm call: [`erf`] and [`exp`] are polynomials).
 #[inline(always)]
 pub fn gelu_rows(x: &[f32], act: &mut [f32], dact: &mut [f32]) {
     for (a, &v) in act.iter_mut().zip(x) {
         *a = 0.5 * (1.0 + erf(v * FRAC_1_SQRT_2));
     }
     for ((d, &a), &v) in dact.iter_mut().zip(act.iter()).zip(x) {
-        *d = a + v * INV_SQRT_2PI * (-0.5 * v * v).exp();
+        *d = a + v * INV_SQRT_2PI * exp(-0.5 * v * v);
     }
     for (a, &v) in act.iter_mut().zip(x) {
         *a *= v;
@@ -335,5 +452,82 @@ mod tests {
         }
         assert_eq!(gelu(0.0), 0.0);
         assert!((gelu(3.0) - 3.0 * 0.998_650_1).abs() < 1e-5);
+    }
+
+    #[test]
+    fn exp_matches_libm_within_its_bound() {
+        let mut worst = 0.0f64;
+        let mut at = 0.0f32;
+        let (lo, hi) = (-87.33f32, 88.37f32);
+        let n = 2_000_000;
+        for i in 0..=n {
+            let x = lo + (hi - lo) * (i as f32 / n as f32);
+            let (got, want) = (exp(x) as f64, libm::expf(x) as f64);
+            let rel = ((got - want) / want).abs();
+            if rel > worst {
+                (worst, at) = (rel, x);
+            }
+        }
+        // The range softmax and GELU use, finely.
+        for i in 0..=1_000_000 {
+            let x = -(i as f32) * 2e-5;
+            let (got, want) = (exp(x) as f64, libm::expf(x) as f64);
+            worst = worst.max(((got - want) / want).abs());
+        }
+        assert!(worst <= 2.5e-7, "exp: relative error {worst:e} at {at}");
+        assert_eq!(exp(0.0), 1.0);
+        for x in [-87.34f32, -88.0, -88.7, -103.0, -1e4, -1e30, f32::NEG_INFINITY, f32::MIN] {
+            assert_eq!(exp(x), 0.0, "exp({x}) underflows to 0");
+        }
+        assert!(exp(-87.33) > 0.0 && exp(-87.33).is_normal());
+        for x in [88.37f32, 88.5, 100.0, 1e30, f32::INFINITY, f32::MAX] {
+            let y = exp(x);
+            assert!(y.is_finite() && y > 1e38, "exp({x}) = {y}");
+        }
+        assert!(exp(f32::NAN).is_nan());
+    }
+
+    #[test]
+    fn tanh_matches_libm_within_its_bound() {
+        let mut worst = 0.0f32;
+        let mut worst_rel = 0.0f64;
+        for i in -2_000_000..=2_000_000 {
+            let x = i as f32 * 5e-6;
+            let (got, want) = (tanh(x), libm::tanhf(x));
+            worst = worst.max((got - want).abs());
+            if x != 0.0 {
+                worst_rel = worst_rel.max(((got as f64 - want as f64) / want as f64).abs());
+            }
+            assert!(got.abs() <= 1.0);
+        }
+        for i in -1_000_000..=1_000_000 {
+            let x = i as f32 * 2e-5;
+            worst = worst.max((tanh(x) - libm::tanhf(x)).abs());
+        }
+        assert!(worst <= 6e-7, "tanh differs from libm by {worst:e}");
+        assert!(worst_rel <= 5e-7, "tanh: relative error {worst_rel:e}");
+        for x in [7.905_312f32, 8.0, 9.0, 20.0, 1e4, 1e30, f32::MAX, f32::INFINITY] {
+            assert_eq!(tanh(x), 1.0, "tanh({x}) saturates");
+            assert_eq!(tanh(-x), -1.0, "tanh(-{x}) saturates");
+        }
+        assert_eq!(tanh(0.0), 0.0);
+        assert_eq!(tanh(-0.7), -tanh(0.7), "tanh is odd");
+        assert!(tanh(f32::NAN).is_nan());
+    }
+
+    #[test]
+    fn softmax_sums_to_one_and_matches_the_libm_form() {
+        for n in [1usize, 3, 8, 9, 16, 17, 33] {
+            let mut row: Vec<f32> = (0..n).map(|i| ((i * 7) as f32 * 0.61).sin() * 6.0).collect();
+            row[n / 2] = -200.0;
+            let mx = row.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+            let e: Vec<f64> = row.iter().map(|&v| ((v - mx) as f64).exp()).collect();
+            let sum: f64 = e.iter().sum();
+            softmax(&mut row);
+            for (p, w) in row.iter().zip(&e) {
+                assert!((*p as f64 - w / sum).abs() < 1e-6, "n {n}: {p} vs {}", w / sum);
+            }
+            assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+        }
     }
 }

@@ -10,7 +10,9 @@
 //! discards the context afterwards. Positions keep their index in the pass, so RoPE sees the
 //! same angles as in burn.
 
-use crate::native::kernels::{dot, gelu_rows, layer_norm, layer_norm_backward, linear, linear_backward, matmul};
+use crate::native::kernels::{
+    dot, gelu_rows, layer_norm, layer_norm_backward, linear, linear_backward, matmul, softmax, tanh,
+};
 use crate::nets::params::{collect_params, NamedTensor};
 use crate::nets::{Critic, MlpHead, PolicyNet, SequenceEncoder};
 use std::collections::BTreeMap;
@@ -468,7 +470,7 @@ impl NativeNet {
         );
         let (hid, out) = (l.head_hidden, l.head_output);
         linear(fit(&mut tape.hidden, n * hh), &tape.y, &p[hid.w..], &p[hid.b..], n, d, hh);
-        tape.hidden.iter_mut().for_each(|v| *v = v.tanh());
+        tape.hidden.iter_mut().for_each(|v| *v = tanh(*v));
         linear(fit(&mut tape.out, n * d_output), &tape.hidden, &p[out.w..], &p[out.b..], n, hh, d_output);
         &tape.out
     }
@@ -529,22 +531,14 @@ impl NativeNet {
             for h in 0..heads {
                 let qv = &t.q_rot[r * d + h * hd..r * d + (h + 1) * hd];
                 let pr = &mut probs[(r * heads + h) * band..(r * heads + h + 1) * band];
-                let mut max = f32::NEG_INFINITY;
                 for (tt, j) in (lo..=i).enumerate() {
                     let kv = &t.k_rot[j * d + h * hd..j * d + (h + 1) * hd];
-                    let sc = dot(qv, kv) * scale;
-                    pr[tt] = sc;
-                    max = max.max(sc);
+                    pr[tt] = dot(qv, kv) * scale;
                 }
                 let nk = i + 1 - lo;
-                let mut sum = 0.0;
-                for v in &mut pr[..nk] {
-                    *v = (*v - max).exp();
-                    sum += *v;
-                }
+                softmax(&mut pr[..nk]);
                 let c = &mut ctx[r * d + h * hd..r * d + (h + 1) * hd];
                 for (tt, j) in (lo..=i).enumerate() {
-                    pr[tt] /= sum;
                     let w = pr[tt];
                     let vv = &t.qkv[j * 3 * d + 2 * d + h * hd..j * 3 * d + 2 * d + (h + 1) * hd];
                     for (cc, &x) in c.iter_mut().zip(vv) {

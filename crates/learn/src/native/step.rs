@@ -4,7 +4,7 @@
 //! `0..n` and the query to `n − 1`, the offsets the banded pass has, so the output equals the
 //! pass over the window ending at this observation.
 
-use crate::native::kernels::{dot, gelu, layer_norm, linear};
+use crate::native::kernels::{dot, gelu, layer_norm, linear, softmax, tanh};
 use crate::native::network::{NativeNet, NetDims};
 
 /// Keys (unrotated) and values of one block's last inputs, oldest first.
@@ -88,18 +88,11 @@ impl NativeNet {
             let sc = fit(scores, n);
             for hh_ in 0..heads {
                 let qv = &q[hh_ * hd..(hh_ + 1) * hd];
-                let mut max = f32::NEG_INFINITY;
                 for (j, v) in sc.iter_mut().enumerate() {
                     *v = dot(qv, &k[j * d + hh_ * hd..j * d + (hh_ + 1) * hd]) * scale;
-                    max = max.max(*v);
                 }
-                let mut sum = 0.0;
-                for v in sc.iter_mut() {
-                    *v = (*v - max).exp();
-                    sum += *v;
-                }
-                for (j, &e) in sc.iter().enumerate() {
-                    let w = e / sum;
+                softmax(sc);
+                for (j, &w) in sc.iter().enumerate() {
                     for (cc, &v) in ctx[hh_ * hd..(hh_ + 1) * hd].iter_mut().zip(&c.values[j * d + hh_ * hd..]) {
                         *cc += w * v;
                     }
@@ -125,7 +118,7 @@ impl NativeNet {
         layer_norm(fit(h, d), fit(xhat, d), rstd, x, &p[no.g..no.g + d], &p[no.b..no.b + d], d);
         let (hid, o) = (l.head_hidden(), l.head_output());
         linear(fit(hidden, hh), h, &p[hid.w..], &p[hid.b..], 1, d, hh);
-        hidden.iter_mut().for_each(|v| *v = v.tanh());
+        hidden.iter_mut().for_each(|v| *v = tanh(*v));
         linear(fit(out, d_output), hidden, &p[o.w..], &p[o.b..], 1, hh, d_output);
         out
     }
