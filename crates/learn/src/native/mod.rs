@@ -10,11 +10,13 @@
 //! keep, is in `docs/decisions.md` ("The native update engine").
 
 pub mod kernels;
+pub mod level;
 pub mod loss;
 pub mod network;
 pub mod step;
 pub mod update;
 
+pub use level::{available_levels, level, set_level, Level};
 pub use network::NativeNet;
 pub use step::StepState;
 pub use update::{select_engine, EpisodePass, NativeEngine};

@@ -13,6 +13,7 @@
 use crate::native::kernels::{
     dot, gelu_rows, layer_norm, layer_norm_backward, linear, linear_backward, matmul, softmax, tanh,
 };
+use crate::native::level::{level, Level};
 use crate::nets::params::{collect_params, NamedTensor};
 use crate::nets::{Critic, MlpHead, PolicyNet, SequenceEncoder};
 use std::collections::BTreeMap;
@@ -334,15 +335,6 @@ pub struct Tape {
     g_dp: Vec<f32>,
 }
 
-/// Whether this CPU runs the AVX2 build of the passes. Compiled for the baseline x86-64 ISA,
-/// Rust would use 128-bit vectors only; the passes are compiled a second time with AVX2 and
-/// selected at run time. Without FMA contraction (Rust never fuses `a·b + c` on its own) both
-/// builds round identically.
-#[cfg(target_arch = "x86_64")]
-pub fn wide_vectors() -> bool {
-    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-}
-
 /// `v` as `n` zeros, for buffers that are accumulated into.
 #[inline(always)]
 fn sized(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
@@ -425,17 +417,26 @@ impl NativeNet {
     /// (row-major `(s − first) × d_output`); `tape` keeps what [`backward`](Self::backward)
     /// needs.
     pub fn forward<'t>(&self, x: &[f32], s: usize, first: usize, tape: &'t mut Tape) -> &'t [f32] {
-        #[cfg(target_arch = "x86_64")]
-        if wide_vectors() {
-            // SAFETY: the CPU has AVX2 and FMA (checked just above).
-            return unsafe { self.forward_avx2(x, s, first, tape) };
+        match level() {
+            // SAFETY: `level` returns only levels the CPU runs.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx512 => unsafe { self.forward_avx512(x, s, first, tape) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx2 => unsafe { self.forward_avx2(x, s, first, tape) },
+            _ => self.forward_impl(x, s, first, tape),
         }
-        self.forward_impl(x, s, first, tape)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     fn forward_avx2<'t>(&self, x: &[f32], s: usize, first: usize, tape: &'t mut Tape) -> &'t [f32] {
+        self.forward_impl(x, s, first, tape)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
+    fn forward_avx512<'t>(&self, x: &[f32], s: usize, first: usize, tape: &'t mut Tape) -> &'t [f32] {
         self.forward_impl(x, s, first, tape)
     }
 
@@ -581,17 +582,26 @@ impl NativeNet {
     /// for the pass last recorded in `tape`. `log_std` is not touched: it is not part of the
     /// pass.
     pub fn backward(&self, tape: &mut Tape, d_out: &[f32], grad: &mut [f32]) {
-        #[cfg(target_arch = "x86_64")]
-        if wide_vectors() {
-            // SAFETY: the CPU has AVX2 and FMA (checked just above).
-            return unsafe { self.backward_avx2(tape, d_out, grad) };
+        match level() {
+            // SAFETY: `level` returns only levels the CPU runs.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx512 => unsafe { self.backward_avx512(tape, d_out, grad) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx2 => unsafe { self.backward_avx2(tape, d_out, grad) },
+            _ => self.backward_impl(tape, d_out, grad),
         }
-        self.backward_impl(tape, d_out, grad)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     fn backward_avx2(&self, tape: &mut Tape, d_out: &[f32], grad: &mut [f32]) {
+        self.backward_impl(tape, d_out, grad)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
+    fn backward_avx512(&self, tape: &mut Tape, d_out: &[f32], grad: &mut [f32]) {
         self.backward_impl(tape, d_out, grad)
     }
 

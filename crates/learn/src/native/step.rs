@@ -5,6 +5,7 @@
 //! pass over the window ending at this observation.
 
 use crate::native::kernels::{dot, gelu, layer_norm, linear, softmax, tanh};
+use crate::native::level::{level, Level};
 use crate::native::network::{NativeNet, NetDims};
 
 /// Keys (unrotated) and values of one block's last inputs, oldest first.
@@ -40,6 +41,7 @@ impl StepState {
     }
 }
 
+#[inline(always)]
 fn fit(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
     v.resize(n, 0.0);
     v
@@ -49,6 +51,31 @@ impl NativeNet {
     /// The network's output for the window ending at the new observation `obs` (`d_input`
     /// values), given the earlier ones in `state`.
     pub fn step<'s>(&self, obs: &[f32], state: &'s mut StepState) -> &'s [f32] {
+        match level() {
+            // SAFETY: `level` returns only levels the CPU runs.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx512 => unsafe { self.step_avx512(obs, state) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx2 => unsafe { self.step_avx2(obs, state) },
+            _ => self.step_impl(obs, state),
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn step_avx2<'s>(&self, obs: &[f32], state: &'s mut StepState) -> &'s [f32] {
+        self.step_impl(obs, state)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
+    fn step_avx512<'s>(&self, obs: &[f32], state: &'s mut StepState) -> &'s [f32] {
+        self.step_impl(obs, state)
+    }
+
+    #[inline(always)]
+    fn step_impl<'s>(&self, obs: &[f32], state: &'s mut StepState) -> &'s [f32] {
         let NetDims { d_input, d_model: d, n_heads: heads, d_ff, head_hidden: hh, d_output, .. } = self.layout.dims();
         let l = &self.layout;
         let p = &self.params;

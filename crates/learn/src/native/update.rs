@@ -7,6 +7,7 @@ use crate::agent::{inference_device, Agent};
 use crate::config::{PpoConfig, UpdateEngine};
 use crate::error::LearnError;
 use crate::imitation::{ImitationChunk, ImitationLosses};
+use crate::native::level::{level, Level};
 use crate::native::loss::{actor_loss, log_prob, mean_action_loss, value_loss, ActorTargets};
 use crate::native::network::{Layout, NativeNet, NetDims, Tape};
 use crate::net_config::NetworkConfig;
@@ -60,17 +61,26 @@ impl FlatAdam {
 
     /// One Adam step of `params` with `grad · scale`, in burn's `f32` arithmetic and order.
     fn step(&mut self, params: &mut [f32], grad: &[f32], scale: f64, lr: f64) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::native::network::wide_vectors() {
-            // SAFETY: the CPU has AVX2 and FMA (checked just above).
-            return unsafe { self.step_avx2(params, grad, scale, lr) };
+        match level() {
+            // SAFETY: `level` returns only levels the CPU runs.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx512 => unsafe { self.step_avx512(params, grad, scale, lr) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx2 => unsafe { self.step_avx2(params, grad, scale, lr) },
+            _ => self.step_impl(params, grad, scale, lr),
         }
-        self.step_impl(params, grad, scale, lr)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     fn step_avx2(&mut self, params: &mut [f32], grad: &[f32], scale: f64, lr: f64) {
+        self.step_impl(params, grad, scale, lr)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
+    fn step_avx512(&mut self, params: &mut [f32], grad: &[f32], scale: f64, lr: f64) {
         self.step_impl(params, grad, scale, lr)
     }
 
@@ -498,17 +508,26 @@ impl NativeEngine {
 /// Adam. Both builds add in the same order, so the result does not depend on the CPU's vector
 /// width. (The PPO update keeps its single sum, which its bit-exact histories were taken with.)
 fn grad_norm(g: &[f32]) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    if crate::native::network::wide_vectors() {
-        // SAFETY: the CPU has AVX2 and FMA (checked just above).
-        return unsafe { grad_norm_avx2(g) };
+    match level() {
+        // SAFETY: `level` returns only levels the CPU runs.
+        #[cfg(target_arch = "x86_64")]
+        Level::Avx512 => unsafe { grad_norm_avx512(g) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Level::Avx2 => unsafe { grad_norm_avx2(g) },
+        _ => grad_norm_impl(g),
     }
-    grad_norm_impl(g)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn grad_norm_avx2(g: &[f32]) -> f64 {
+    grad_norm_impl(g)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
+fn grad_norm_avx512(g: &[f32]) -> f64 {
     grad_norm_impl(g)
 }
 
