@@ -10,7 +10,10 @@
 //! discards the context afterwards. Positions keep their index in the pass, so RoPE sees the
 //! same angles as in burn.
 
-use crate::native::kernels::{dot, gelu_rows, layer_norm, layer_norm_backward, linear, linear_backward, matmul};
+use crate::native::kernels::{
+    dot, gelu_rows, layer_norm, layer_norm_backward, linear, linear_backward, matmul, softmax, tanh,
+};
+use crate::native::level::{level, Level};
 use crate::nets::params::{collect_params, NamedTensor};
 use crate::nets::{Critic, MlpHead, PolicyNet, SequenceEncoder};
 use std::collections::BTreeMap;
@@ -332,15 +335,6 @@ pub struct Tape {
     g_dp: Vec<f32>,
 }
 
-/// Whether this CPU runs the AVX2 build of the passes. Compiled for the baseline x86-64 ISA,
-/// Rust would use 128-bit vectors only; the passes are compiled a second time with AVX2 and
-/// selected at run time. Without FMA contraction (Rust never fuses `a·b + c` on its own) both
-/// builds round identically.
-#[cfg(target_arch = "x86_64")]
-pub fn wide_vectors() -> bool {
-    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-}
-
 /// `v` as `n` zeros, for buffers that are accumulated into.
 #[inline(always)]
 fn sized(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
@@ -423,17 +417,26 @@ impl NativeNet {
     /// (row-major `(s − first) × d_output`); `tape` keeps what [`backward`](Self::backward)
     /// needs.
     pub fn forward<'t>(&self, x: &[f32], s: usize, first: usize, tape: &'t mut Tape) -> &'t [f32] {
-        #[cfg(target_arch = "x86_64")]
-        if wide_vectors() {
-            // SAFETY: the CPU has AVX2 and FMA (checked just above).
-            return unsafe { self.forward_avx2(x, s, first, tape) };
+        match level() {
+            // SAFETY: `level` returns only levels the CPU runs.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx512 => unsafe { self.forward_avx512(x, s, first, tape) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx2 => unsafe { self.forward_avx2(x, s, first, tape) },
+            _ => self.forward_impl(x, s, first, tape),
         }
-        self.forward_impl(x, s, first, tape)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     fn forward_avx2<'t>(&self, x: &[f32], s: usize, first: usize, tape: &'t mut Tape) -> &'t [f32] {
+        self.forward_impl(x, s, first, tape)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
+    fn forward_avx512<'t>(&self, x: &[f32], s: usize, first: usize, tape: &'t mut Tape) -> &'t [f32] {
         self.forward_impl(x, s, first, tape)
     }
 
@@ -468,7 +471,7 @@ impl NativeNet {
         );
         let (hid, out) = (l.head_hidden, l.head_output);
         linear(fit(&mut tape.hidden, n * hh), &tape.y, &p[hid.w..], &p[hid.b..], n, d, hh);
-        tape.hidden.iter_mut().for_each(|v| *v = v.tanh());
+        tape.hidden.iter_mut().for_each(|v| *v = tanh(*v));
         linear(fit(&mut tape.out, n * d_output), &tape.hidden, &p[out.w..], &p[out.b..], n, hh, d_output);
         &tape.out
     }
@@ -529,22 +532,14 @@ impl NativeNet {
             for h in 0..heads {
                 let qv = &t.q_rot[r * d + h * hd..r * d + (h + 1) * hd];
                 let pr = &mut probs[(r * heads + h) * band..(r * heads + h + 1) * band];
-                let mut max = f32::NEG_INFINITY;
                 for (tt, j) in (lo..=i).enumerate() {
                     let kv = &t.k_rot[j * d + h * hd..j * d + (h + 1) * hd];
-                    let sc = dot(qv, kv) * scale;
-                    pr[tt] = sc;
-                    max = max.max(sc);
+                    pr[tt] = dot(qv, kv) * scale;
                 }
                 let nk = i + 1 - lo;
-                let mut sum = 0.0;
-                for v in &mut pr[..nk] {
-                    *v = (*v - max).exp();
-                    sum += *v;
-                }
+                softmax(&mut pr[..nk]);
                 let c = &mut ctx[r * d + h * hd..r * d + (h + 1) * hd];
                 for (tt, j) in (lo..=i).enumerate() {
-                    pr[tt] /= sum;
                     let w = pr[tt];
                     let vv = &t.qkv[j * 3 * d + 2 * d + h * hd..j * 3 * d + 2 * d + (h + 1) * hd];
                     for (cc, &x) in c.iter_mut().zip(vv) {
@@ -587,17 +582,26 @@ impl NativeNet {
     /// for the pass last recorded in `tape`. `log_std` is not touched: it is not part of the
     /// pass.
     pub fn backward(&self, tape: &mut Tape, d_out: &[f32], grad: &mut [f32]) {
-        #[cfg(target_arch = "x86_64")]
-        if wide_vectors() {
-            // SAFETY: the CPU has AVX2 and FMA (checked just above).
-            return unsafe { self.backward_avx2(tape, d_out, grad) };
+        match level() {
+            // SAFETY: `level` returns only levels the CPU runs.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx512 => unsafe { self.backward_avx512(tape, d_out, grad) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx2 => unsafe { self.backward_avx2(tape, d_out, grad) },
+            _ => self.backward_impl(tape, d_out, grad),
         }
-        self.backward_impl(tape, d_out, grad)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     fn backward_avx2(&self, tape: &mut Tape, d_out: &[f32], grad: &mut [f32]) {
+        self.backward_impl(tape, d_out, grad)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
+    fn backward_avx512(&self, tape: &mut Tape, d_out: &[f32], grad: &mut [f32]) {
         self.backward_impl(tape, d_out, grad)
     }
 

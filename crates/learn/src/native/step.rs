@@ -4,7 +4,8 @@
 //! `0..n` and the query to `n − 1`, the offsets the banded pass has, so the output equals the
 //! pass over the window ending at this observation.
 
-use crate::native::kernels::{dot, gelu, layer_norm, linear};
+use crate::native::kernels::{dot, gelu, layer_norm, linear, softmax, tanh};
+use crate::native::level::{level, Level};
 use crate::native::network::{NativeNet, NetDims};
 
 /// Keys (unrotated) and values of one block's last inputs, oldest first.
@@ -40,6 +41,7 @@ impl StepState {
     }
 }
 
+#[inline(always)]
 fn fit(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
     v.resize(n, 0.0);
     v
@@ -49,6 +51,31 @@ impl NativeNet {
     /// The network's output for the window ending at the new observation `obs` (`d_input`
     /// values), given the earlier ones in `state`.
     pub fn step<'s>(&self, obs: &[f32], state: &'s mut StepState) -> &'s [f32] {
+        match level() {
+            // SAFETY: `level` returns only levels the CPU runs.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx512 => unsafe { self.step_avx512(obs, state) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx2 => unsafe { self.step_avx2(obs, state) },
+            _ => self.step_impl(obs, state),
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn step_avx2<'s>(&self, obs: &[f32], state: &'s mut StepState) -> &'s [f32] {
+        self.step_impl(obs, state)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
+    fn step_avx512<'s>(&self, obs: &[f32], state: &'s mut StepState) -> &'s [f32] {
+        self.step_impl(obs, state)
+    }
+
+    #[inline(always)]
+    fn step_impl<'s>(&self, obs: &[f32], state: &'s mut StepState) -> &'s [f32] {
         let NetDims { d_input, d_model: d, n_heads: heads, d_ff, head_hidden: hh, d_output, .. } = self.layout.dims();
         let l = &self.layout;
         let p = &self.params;
@@ -88,18 +115,11 @@ impl NativeNet {
             let sc = fit(scores, n);
             for hh_ in 0..heads {
                 let qv = &q[hh_ * hd..(hh_ + 1) * hd];
-                let mut max = f32::NEG_INFINITY;
                 for (j, v) in sc.iter_mut().enumerate() {
                     *v = dot(qv, &k[j * d + hh_ * hd..j * d + (hh_ + 1) * hd]) * scale;
-                    max = max.max(*v);
                 }
-                let mut sum = 0.0;
-                for v in sc.iter_mut() {
-                    *v = (*v - max).exp();
-                    sum += *v;
-                }
-                for (j, &e) in sc.iter().enumerate() {
-                    let w = e / sum;
+                softmax(sc);
+                for (j, &w) in sc.iter().enumerate() {
                     for (cc, &v) in ctx[hh_ * hd..(hh_ + 1) * hd].iter_mut().zip(&c.values[j * d + hh_ * hd..]) {
                         *cc += w * v;
                     }
@@ -125,7 +145,7 @@ impl NativeNet {
         layer_norm(fit(h, d), fit(xhat, d), rstd, x, &p[no.g..no.g + d], &p[no.b..no.b + d], d);
         let (hid, o) = (l.head_hidden(), l.head_output());
         linear(fit(hidden, hh), h, &p[hid.w..], &p[hid.b..], 1, d, hh);
-        hidden.iter_mut().for_each(|v| *v = v.tanh());
+        hidden.iter_mut().for_each(|v| *v = tanh(*v));
         linear(fit(out, d_output), hidden, &p[o.w..], &p[o.b..], 1, hh, d_output);
         out
     }

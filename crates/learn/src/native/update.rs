@@ -1,9 +1,14 @@
 //! The PPO update of [`crate::ppo::ppo_update`] on the hand-written passes: same segments, same
 //! shuffles, same losses, same clipping and Adam, with every network (policy, reward critic, one
-//! cost critic per constraint) as a flat vector.
+//! cost critic per constraint) as a flat vector. Imitation's behaviour cloning and critic
+//! pre-fit ([`crate::imitation`]) run on the same passes, clipping and Adam, one chunk at a time.
 
 use crate::agent::{inference_device, Agent};
-use crate::native::loss::{actor_loss, log_prob, value_loss, ActorTargets};
+use crate::config::{PpoConfig, UpdateEngine};
+use crate::error::LearnError;
+use crate::imitation::{ImitationChunk, ImitationLosses};
+use crate::native::level::{level, Level};
+use crate::native::loss::{actor_loss, log_prob, mean_action_loss, value_loss, ActorTargets};
 use crate::native::network::{Layout, NativeNet, NetDims, Tape};
 use crate::net_config::NetworkConfig;
 use crate::optim::{clip_factor, Adam, AdamConfig};
@@ -56,17 +61,26 @@ impl FlatAdam {
 
     /// One Adam step of `params` with `grad · scale`, in burn's `f32` arithmetic and order.
     fn step(&mut self, params: &mut [f32], grad: &[f32], scale: f64, lr: f64) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::native::network::wide_vectors() {
-            // SAFETY: the CPU has AVX2 and FMA (checked just above).
-            return unsafe { self.step_avx2(params, grad, scale, lr) };
+        match level() {
+            // SAFETY: `level` returns only levels the CPU runs.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx512 => unsafe { self.step_avx512(params, grad, scale, lr) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx2 => unsafe { self.step_avx2(params, grad, scale, lr) },
+            _ => self.step_impl(params, grad, scale, lr),
         }
-        self.step_impl(params, grad, scale, lr)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     fn step_avx2(&mut self, params: &mut [f32], grad: &[f32], scale: f64, lr: f64) {
+        self.step_impl(params, grad, scale, lr)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
+    fn step_avx512(&mut self, params: &mut [f32], grad: &[f32], scale: f64, lr: f64) {
         self.step_impl(params, grad, scale, lr)
     }
 
@@ -266,6 +280,16 @@ impl NativeEngine {
 
     /// Writes the workers' weights and moments back into `agent` and `opt`.
     fn store(&self, agent: Agent, opt: &mut Optimizers) -> Result<Agent, String> {
+        let agent = self.store_weights(agent)?;
+        let w = self.workers.as_ref().ok_or("native engine holds no networks")?;
+        opt.policy = w[0].adam.to_adam(&w[0].net.layout)?;
+        opt.reward_critic = w[1].adam.to_adam(&w[1].net.layout)?;
+        opt.cost_critics = w[2..].iter().map(|w| w.adam.to_adam(&w.net.layout)).collect::<Result<_, _>>()?;
+        Ok(agent)
+    }
+
+    /// Writes the workers' weights back into `agent`.
+    fn store_weights(&self, agent: Agent) -> Result<Agent, String> {
         let w = self.workers.as_ref().ok_or("native engine holds no networks")?;
         let weights = |k: usize| w[k].net.layout.unflatten(&w[k].net.params);
         let Agent { policy, reward_critic, cost_critic, extra_cost_critics } = agent;
@@ -279,9 +303,6 @@ impl NativeEngine {
                 .map(|(i, c)| crate::nets::load_params(c, &weights(3 + i)))
                 .collect::<Result<_, _>>()?,
         };
-        opt.policy = w[0].adam.to_adam(&w[0].net.layout)?;
-        opt.reward_critic = w[1].adam.to_adam(&w[1].net.layout)?;
-        opt.cost_critics = w[2..].iter().map(|w| w.adam.to_adam(&w.net.layout)).collect::<Result<_, _>>()?;
         Ok(agent)
     }
 
@@ -379,6 +400,184 @@ impl NativeEngine {
     }
 }
 
+/// Imitation ([`crate::imitation`]) on the hand-written passes: [`begin_imitation`] loads the
+/// networks with fresh Adam states, [`imitation_step`] trains on one chunk,
+/// [`end_imitation`] writes the weights back.
+///
+/// [`begin_imitation`]: NativeEngine::begin_imitation
+/// [`imitation_step`]: NativeEngine::imitation_step
+/// [`end_imitation`]: NativeEngine::end_imitation
+impl NativeEngine {
+    /// Loads `agent`'s networks for imitation, each with a fresh Adam state of `adam` (as
+    /// imitation's burn path starts from [`Adam::new`]).
+    pub fn begin_imitation(&mut self, agent: &Agent, adam: AdamConfig) -> Result<(), String> {
+        self.load(agent, &Optimizers::new(adam, agent.cost_critic_count()))
+    }
+
+    /// One imitation step on `chunk`: forward, loss and backward of the policy and, when the
+    /// chunk carries returns, of the reward and (first) cost critic; then each network's own
+    /// gradient-norm clip to `max_grad_norm` and Adam step of size `lr`, as in burn's path.
+    /// Returns the losses at the weights before the step.
+    pub fn imitation_step(
+        &mut self,
+        chunk: &ImitationChunk<'_>,
+        lr: f64,
+        max_grad_norm: Option<f64>,
+    ) -> Result<ImitationLosses, String> {
+        self.imitation_chunk(chunk, Some((lr, max_grad_norm)))
+    }
+
+    /// The networks after imitation, written back into `agent` (the one
+    /// [`begin_imitation`](Self::begin_imitation) loaded).
+    pub fn end_imitation(&mut self, agent: Agent) -> Result<Agent, String> {
+        self.store_weights(agent)
+    }
+
+    /// Losses and gradients of one imitation chunk at `agent`'s weights, without a step: what
+    /// the exactness tests compare with [`crate::imitation::chunk_gradients`]. Gradients are by
+    /// tensor name, for the policy and, when the chunk carries returns, the reward and cost
+    /// critic. The policy's `log_std` is in its set with a zero gradient (it is no input of the
+    /// loss; burn's set leaves it out).
+    pub fn imitation_gradients(
+        &mut self,
+        agent: &Agent,
+        chunk: &ImitationChunk<'_>,
+    ) -> Result<(ImitationLosses, Vec<BTreeMap<String, crate::nets::NamedTensor>>), String> {
+        self.load(agent, &Optimizers::new(AdamConfig::default(), agent.cost_critic_count()))?;
+        let losses = self.imitation_chunk(chunk, None)?;
+        let w = self.workers.as_ref().ok_or("no networks")?;
+        let trained = if chunk.returns.is_some() { 3 } else { 1 };
+        Ok((losses, w[..trained].iter().map(|w| w.net.layout.unflatten(&w.grad)).collect()))
+    }
+
+    /// Forward, loss and backward of the networks `chunk` trains, then (with `step`: the
+    /// learning rate and the clip) clipping and Adam.
+    fn imitation_chunk(
+        &mut self,
+        chunk: &ImitationChunk<'_>,
+        step: Option<(f64, Option<f64>)>,
+    ) -> Result<ImitationLosses, String> {
+        let workers = self.workers.as_mut().ok_or("native engine holds no networks")?;
+        let (len, s_len) = (chunk.steps(), chunk.positions());
+        if chunk.observations.len() != s_len * OBS_DIM || chunk.actions.len() != len * ACT_DIM || s_len < len {
+            return Err(format!(
+                "an imitation chunk of {} observation and {} action values with offset {}",
+                chunk.observations.len(),
+                chunk.actions.len(),
+                chunk.offset
+            ));
+        }
+        if s_len > workers[0].net.max_positions() {
+            return Err(format!("a pass of {s_len} observations is longer than network.max_seq_len"));
+        }
+        let pass = |w: &mut Worker, target: Target<'_>| -> f64 {
+            w.grad.iter_mut().for_each(|g| *g = 0.0);
+            let out = w.net.forward(chunk.observations, s_len, chunk.offset, &mut w.tape);
+            w.d_out.clear();
+            w.d_out.resize(out.len(), 0.0);
+            let loss = match target {
+                Target::Actions(a) => mean_action_loss(out, a, &mut w.d_out),
+                Target::Returns(r) => value_loss(out, r, &mut w.d_out),
+            };
+            // The policy's log-std is no input of the loss, so its gradient stays zero; Adam's
+            // moments of it stay zero and its step is exactly 0, as burn's step without a
+            // gradient leaves it.
+            w.net.backward(&mut w.tape, &w.d_out, &mut w.grad);
+            if let Some((lr, max_grad_norm)) = step {
+                let norm = grad_norm(&w.grad);
+                let Worker { net, grad, adam, .. } = w;
+                adam.step(&mut net.params, grad, clip_factor(norm, max_grad_norm), lr);
+            }
+            loss
+        };
+        let mut losses =
+            ImitationLosses { bc: pass(&mut workers[0], Target::Actions(chunk.actions)), vr: 0.0, vc: 0.0 };
+        if let Some((returns_r, returns_c)) = chunk.returns {
+            if returns_r.len() != len || returns_c.len() != len {
+                return Err(format!("{} and {} returns for a chunk of {len} steps", returns_r.len(), returns_c.len()));
+            }
+            losses.vr = pass(&mut workers[1], Target::Returns(returns_r));
+            losses.vc = pass(&mut workers[2], Target::Returns(returns_c));
+        }
+        Ok(losses)
+    }
+}
+
+/// `‖g‖₂` in `f64` with eight partial sums, so that it vectorises: a single running sum is a
+/// chain of dependent additions, which on imitation's many small steps cost about as much as
+/// Adam. Both builds add in the same order, so the result does not depend on the CPU's vector
+/// width. (The PPO update keeps its single sum, which its bit-exact histories were taken with.)
+fn grad_norm(g: &[f32]) -> f64 {
+    match level() {
+        // SAFETY: `level` returns only levels the CPU runs.
+        #[cfg(target_arch = "x86_64")]
+        Level::Avx512 => unsafe { grad_norm_avx512(g) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Level::Avx2 => unsafe { grad_norm_avx2(g) },
+        _ => grad_norm_impl(g),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn grad_norm_avx2(g: &[f32]) -> f64 {
+    grad_norm_impl(g)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
+fn grad_norm_avx512(g: &[f32]) -> f64 {
+    grad_norm_impl(g)
+}
+
+#[inline(always)]
+fn grad_norm_impl(g: &[f32]) -> f64 {
+    let mut lanes = [0.0f64; 8];
+    let rows = g.chunks_exact(8);
+    let rest = rows.remainder();
+    for row in rows {
+        for (acc, &x) in lanes.iter_mut().zip(row) {
+            *acc += f64::from(x) * f64::from(x);
+        }
+    }
+    let tail: f64 = rest.iter().map(|&x| f64::from(x) * f64::from(x)).sum();
+    (lanes.iter().sum::<f64>() + tail).sqrt()
+}
+
+/// What an imitation pass fits its network's outputs to.
+#[derive(Clone, Copy)]
+enum Target<'a> {
+    /// The demonstrated actions (behaviour cloning of the mean).
+    Actions(&'a [f32]),
+    /// Discounted returns (a critic's pre-fit).
+    Returns(&'a [f64]),
+}
+
+/// The native engine when `cfg.update_engine` allows it and it fits `agent`'s networks, for
+/// `what` (the PPO update, imitation); the choice and, for a fallback, its reason are logged.
+/// Asking for `native` where it does not fit is an error.
+pub fn select_engine(cfg: &PpoConfig, agent: &Agent, what: &str) -> crate::Result<Option<NativeEngine>> {
+    if cfg.update_engine == UpdateEngine::Burn {
+        tracing::info!("{what} engine: burn autodiff (update_engine = \"burn\")");
+        return Ok(None);
+    }
+    let engine = NativeEngine::new(&cfg.network, 1);
+    match engine.check(agent) {
+        Ok(()) => {
+            tracing::debug!("{what} engine: native (hand-written forward and backward passes)");
+            Ok(Some(engine))
+        }
+        Err(reason) if cfg.update_engine == UpdateEngine::Native => {
+            Err(LearnError::InvalidConfig { field: "update_engine", reason: format!("native does not fit: {reason}") })
+        }
+        Err(reason) => {
+            tracing::warn!("{what} engine: burn autodiff, the native engine does not fit the networks: {reason}");
+            Ok(None)
+        }
+    }
+}
+
 /// One cost target per cost critic, or an error saying what disagrees.
 fn check_targets(agent: &Agent, batch: &EpisodeBatch) -> Result<(), String> {
     if batch.returns_c.len() == agent.cost_critic_count() {
@@ -460,5 +659,21 @@ impl Pass<'_> {
             adam.step(&mut net.params, grad, factor, lr);
         }
         report
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_lane_split_gradient_norm_is_the_norm() {
+        for n in [0usize, 1, 7, 8, 9, 100, 74_001] {
+            let g: Vec<f32> = (0..n).map(|i| ((i * 37 % 101) as f32 - 50.0) * 1e-3).collect();
+            let want = g.iter().map(|&x| f64::from(x) * f64::from(x)).sum::<f64>().sqrt();
+            let got = grad_norm(&g);
+            assert!((got - want).abs() <= 1e-12 * want.max(1e-300), "n = {n}: {got} vs {want}");
+            assert_eq!(grad_norm_impl(&g), got, "n = {n}: the builds differ");
+        }
     }
 }
