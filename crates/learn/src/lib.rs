@@ -22,9 +22,11 @@
 //!   (step and cycle surrogates, the update), [`optim`] (Adam with checkpointable state,
 //!   global-norm clipping), [`normalize`], [`checkpoint`].
 //!
-//! Everything runs on burn's pure-Rust `flex` CPU backend ([`agent::inference_device`],
-//! [`agent::training_device`]), single-threaded, with every random draw from a seeded
-//! ChaCha stream: same seed and config, same numbers.
+//! The networks are burn modules on its pure-Rust `flex` CPU backend ([`agent::inference_device`],
+//! [`agent::training_device`]); the control steps, the PPO update and imitation run on the
+//! hand-written [`native`] engine over the same weights (burn's autodiff stays the reference,
+//! `update_engine = "burn"`). Every random draw comes from a seeded ChaCha stream, and the
+//! native engine gives the same bits at every vector width: same seed and config, same numbers.
 //!
 //! ```
 //! use safeswim_core::{Env, EnvError, EnvSpec, Interval, JointLimits, JointPair, Observation, Step, Wrench};
