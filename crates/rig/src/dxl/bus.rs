@@ -326,19 +326,27 @@ impl<L: SerialLink> DynamixelBus<L> {
         let mut attempt = 0;
         loop {
             self.send(id, inst)?;
-            match self.receive(id, out) {
-                Ok(err) => {
-                    self.stats.transactions += 1;
-                    return Ok(err);
-                }
-                Err(e) if Self::retryable(&e) && attempt < self.retries => {
-                    self.count(&e);
+            if let Some(err) = self.receive_or_retry(id, out, &mut attempt)? {
+                self.stats.transactions += 1;
+                return Ok(err);
+            }
+        }
+    }
+
+    /// [`Self::receive`] under the retry rule every transaction shares: a failure is counted;
+    /// a timeout or corrupt answer with a retry left is `Ok(None)` (the caller sends again),
+    /// any other failure is returned.
+    fn receive_or_retry(&mut self, id: u8, out: &mut [u8], attempt: &mut u32) -> Result<Option<u8>, DxlError> {
+        match self.receive(id, out) {
+            Ok(err) => Ok(Some(err)),
+            Err(e) => {
+                self.count(&e);
+                if Self::retryable(&e) && *attempt < self.retries {
                     self.stats.retries += 1;
-                    attempt += 1;
-                }
-                Err(e) => {
-                    self.count(&e);
-                    return Err(e);
+                    *attempt += 1;
+                    Ok(None)
+                } else {
+                    Err(e)
                 }
             }
         }
@@ -403,18 +411,9 @@ impl<L: SerialLink> DynamixelBus<L> {
             let mut answers = Vec::with_capacity(reads.len());
             for &(id, reg) in reads {
                 let mut block = vec![0u8; reg.width as usize];
-                match self.receive(id, &mut block) {
-                    Ok(err) => answers.push((id, err, block)),
-                    Err(e) if Self::retryable(&e) && attempt < self.retries => {
-                        self.count(&e);
-                        self.stats.retries += 1;
-                        attempt += 1;
-                        continue 'retry;
-                    }
-                    Err(e) => {
-                        self.count(&e);
-                        return Err(e);
-                    }
+                match self.receive_or_retry(id, &mut block, &mut attempt)? {
+                    Some(err) => answers.push((id, err, block)),
+                    None => continue 'retry,
                 }
             }
             self.stats.transactions += 1;
@@ -463,18 +462,9 @@ impl<L: SerialLink> DynamixelBus<L> {
             for k in 0..self.joints.len() {
                 let id = self.joints[k].id;
                 let mut block = [0u8; MAX_BLOCK];
-                match self.receive(id, &mut block[..n]) {
-                    Ok(err) => self.rx[k] = (err, block),
-                    Err(e) if Self::retryable(&e) && attempt < self.retries => {
-                        self.count(&e);
-                        self.stats.retries += 1;
-                        attempt += 1;
-                        continue 'retry;
-                    }
-                    Err(e) => {
-                        self.count(&e);
-                        return Err(e);
-                    }
+                match self.receive_or_retry(id, &mut block[..n], &mut attempt)? {
+                    Some(err) => self.rx[k] = (err, block),
+                    None => continue 'retry,
                 }
             }
             self.stats.transactions += 1;
