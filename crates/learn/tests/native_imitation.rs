@@ -7,6 +7,7 @@
 mod common;
 
 use common::demonstrations;
+use common::grads::{norm, rel_diff};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use safeswim_core::{ACT_DIM, OBS_DIM};
@@ -17,17 +18,6 @@ use safeswim_learn::native::NativeEngine;
 use safeswim_learn::net_config::NetworkConfig;
 use safeswim_learn::nets::{MaskCache, NamedTensor};
 use std::collections::BTreeMap;
-
-fn norm(v: &[f32]) -> f64 {
-    v.iter().map(|&x| f64::from(x) * f64::from(x)).sum::<f64>().sqrt()
-}
-
-/// `‖a − b‖ / ‖b‖` of one tensor.
-fn rel_diff(a: &NamedTensor, b: &NamedTensor) -> f64 {
-    assert_eq!(a.shape, b.shape);
-    let d: Vec<f32> = a.data.iter().zip(&b.data).map(|(x, y)| x - y).collect();
-    norm(&d) / norm(&b.data).max(1e-30)
-}
 
 /// Every tensor of burn's set agrees; the native set has exactly the tensors of burn's and
 /// the policy's `log_std`, which no imitation loss depends on (burn gives it no gradient, the

@@ -3,7 +3,10 @@
 //! whole update moves the weights the same way; and the engine's results do not depend on how
 //! many threads it uses.
 
+mod common;
+
 use burn::tensor::{Tensor, TensorData};
+use common::grads::{norm, rel_diff};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -60,17 +63,6 @@ fn episode(agent: &Agent, cfg: &PpoConfig, period: usize, seed: u64) -> EpisodeB
             .collect(),
         period,
     }
-}
-
-fn norm(v: &[f32]) -> f64 {
-    v.iter().map(|&x| f64::from(x) * f64::from(x)).sum::<f64>().sqrt()
-}
-
-/// `‖a − b‖ / ‖b‖` of one tensor.
-fn rel_diff(a: &NamedTensor, b: &NamedTensor) -> f64 {
-    assert_eq!(a.shape, b.shape);
-    let d: Vec<f32> = a.data.iter().zip(&b.data).map(|(x, y)| x - y).collect();
-    norm(&d) / norm(&b.data).max(1e-30)
 }
 
 fn assert_grads_match(what: &str, native: &BTreeMap<String, NamedTensor>, burn: &BTreeMap<String, NamedTensor>) {

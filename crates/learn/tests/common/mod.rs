@@ -13,6 +13,8 @@
 //!   actuator-load cost grows with the joints' speed.
 #![allow(dead_code)]
 
+pub mod grads;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use safeswim_core::demo::{Demonstration, DemonstrationSet};
