@@ -231,15 +231,7 @@ pub fn erf(x: f32) -> f32 {
     const B: [f32; 5] = [-1.456_607_2e-5, -2.133_740_6e-4, -1.682_827e-3, -7.373_329e-3, -1.426_474e-2];
     let x = x.clamp(-4.0, 4.0);
     let x2 = x * x;
-    let mut p = A[0];
-    for c in &A[1..] {
-        p = p * x2 + c;
-    }
-    let mut q = B[0];
-    for c in &B[1..] {
-        q = q * x2 + c;
-    }
-    x * p / q
+    x * horner(&A, x2) / horner(&B, x2)
 }
 
 /// `eˣ` by Cephes' `expf` (S. L. Moshier, Cephes Math Library, `expf.c`; the form Eigen's
@@ -274,11 +266,7 @@ pub fn exp(x: f32) -> f32 {
     let xc = x.clamp(LO, HI);
     let n = (xc * LOG2E + ROUND) - ROUND;
     let r = xc - n * C1 - n * C2;
-    let mut p = P[0];
-    for c in &P[1..] {
-        p = p * r + c;
-    }
-    let e = p * (r * r) + r + 1.0;
+    let e = horner(&P, r) * (r * r) + r + 1.0;
     let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
     let y = e * scale;
     if x < LO {
@@ -313,15 +301,14 @@ pub fn tanh(x: f32) -> f32 {
         [1.198_258_394_667_02e-6, 1.185_347_056_866_54e-4, 2.268_434_632_439_00e-3, 4.893_525_185_543_85e-3];
     let x = x.clamp(-CLAMP, CLAMP);
     let x2 = x * x;
-    let mut p = A[0];
-    for c in &A[1..] {
-        p = p * x2 + c;
-    }
-    let mut q = B[0];
-    for c in &B[1..] {
-        q = q * x2 + c;
-    }
-    (x * p / q).clamp(-1.0, 1.0)
+    (x * horner(&A, x2) / horner(&B, x2)).clamp(-1.0, 1.0)
+}
+
+/// The polynomial with coefficients `c` (highest degree first) at `x`, by Horner's rule in plain
+/// `f32` (no fused multiply-add), so every vector width rounds it alike.
+#[inline(always)]
+fn horner(c: &[f32], x: f32) -> f32 {
+    c[1..].iter().fold(c[0], |p, &k| p * x + k)
 }
 
 /// `row ← softmax(row)` in three passes over the contiguous row: the maximum, `exp(v − max)`
